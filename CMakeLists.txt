@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.18)
+project(hycloth VERSION 0.1 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_EXTENSIONS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
+# Debian's PETSc.pc names neither HDF5 nor MPI: take them on their own
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-openmpi)
+find_package(MPI REQUIRED COMPONENTS C)
+find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+find_library(METIS_LIBRARY metis REQUIRED)
+
+add_library(hycloth SHARED
+  src/cloth.c src/accessors.c src/grid.c src/springs.c src/forces.c src/criterion.c
+  src/step.c src/rk4.c src/system.c src/partition.c src/output.c
+  src/effects/effects.c src/effects/gravity.c)
+target_include_directories(hycloth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src PRIVATE ${METIS_INCLUDE_DIR})
+target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 ${METIS_LIBRARY} m)
+target_compile_options(hycloth PRIVATE -Wall -Wno-unused-parameter)
+
+add_executable(hycloth_exe src/main.c)
+set_target_properties(hycloth_exe PROPERTIES OUTPUT_NAME hycloth)
+target_link_libraries(hycloth_exe PRIVATE hycloth)
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,384 @@
+/* The Cloth object: life cycle, options, the run loop and the monitor */
+#include "clothimpl.h"
+#include "effects/effect.h"
+#include <unistd.h>
+
+PetscClassId  CLOTH_CLASSID;
+PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step;
+
+const char *const ClothIntegrators[]     = {"explicit", "rk4", "implicit", "hybrid", "ClothIntegrator", "CLOTH_", NULL};
+const char *const ClothSpringFamilies[]  = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
+static const char *const ClothKSPFail[]  = {"warn", "error", "ClothKSPFail", "CLOTH_KSP_FAIL_", NULL};
+static const char *const ClothGuess[]    = {"zero", "explicit", "ClothGuess", "CLOTH_GUESS_", NULL};
+static const char *const ClothOrient[]   = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
+static PetscBool         ClothPackageInitialized = PETSC_FALSE;
+
+/*@C
+  ClothInitializePackage - registers the Cloth class and its log events; called by ClothCreate,
+  once. The library never calls PetscInitialize itself, so Python can load it.
+@*/
+PetscErrorCode ClothInitializePackage(void)
+{
+  PetscFunctionBegin;
+  if (ClothPackageInitialized) PetscFunctionReturn(0);
+  ClothPackageInitialized = PETSC_TRUE;
+  PetscCall(PetscClassIdRegister("Cloth", &CLOTH_CLASSID));
+  PetscCall(PetscLogEventRegister("ClothStep", CLOTH_CLASSID, &CLOTH_Step));
+  PetscCall(PetscLogEventRegister("ClothForces", CLOTH_CLASSID, &CLOTH_Forces));
+  PetscCall(PetscLogEventRegister("ClothCriterion", CLOTH_CLASSID, &CLOTH_Criterion));
+  PetscCall(PetscLogEventRegister("ClothSubregions", CLOTH_CLASSID, &CLOTH_Subregions));
+  PetscCall(PetscLogEventRegister("ClothAssembly", CLOTH_CLASSID, &CLOTH_Assembly));
+  PetscCall(PetscLogEventRegister("ClothSolve", CLOTH_CLASSID, &CLOTH_Solve));
+  PetscCall(PetscLogEventRegister("ClothGhostExch", CLOTH_CLASSID, &CLOTH_Ghost));
+  PetscCall(PetscLogEventRegister("ClothOutput", CLOTH_CLASSID, &CLOTH_Output));
+  PetscCall(PetscRegisterFinalize(ClothFinalizePackage));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothFinalizePackage(void)
+{
+  PetscFunctionBegin;
+  ClothPackageInitialized = PETSC_FALSE;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
+{
+  Cloth c;
+
+  PetscFunctionBegin;
+  PetscValidPointer(cloth, 2);
+  PetscCall(ClothInitializePackage());
+  PetscCall(PetscHeaderCreate(c, CLOTH_CLASSID, "Cloth", "Mass-spring cloth", "Cloth", comm, ClothDestroy, ClothView));
+  c->integrator      = CLOTH_HYBRID;
+  c->dt              = 1e-3;
+  c->steps           = 2000;
+  c->threshold       = 0.2;
+  c->nx = c->ny      = 32;
+  c->width = c->height = 1.0;
+  c->density         = 0.2;
+  c->particle_mass   = 0;
+  c->initial_stretch = 1.0;
+  c->material[CLOTH_STRUCTURAL] = (ClothSpringMaterial){25.0, 250.0, 0.005};
+  c->material[CLOTH_SHEAR]      = (ClothSpringMaterial){10.0, 10.0, 0.005};
+  c->material[CLOTH_BENDING]    = (ClothSpringMaterial){0.5, 0.5, 0.005};
+  c->output_every    = 20;
+  c->ksp_fail_error  = PETSC_TRUE;
+  c->explicit_guess  = PETSC_TRUE;
+  PetscCall(PetscStrncpy(c->output, "hycloth.h5", sizeof(c->output)));
+  PetscCall(PetscStrncpy(c->pin_names, "top_left,top_right", sizeof(c->pin_names)));
+  *cloth = c;
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode CheckPositive(MPI_Comm comm, const char *opt, PetscReal value, PetscBool allow_zero)
+{
+  PetscFunctionBegin;
+  PetscCheck(!PetscIsInfOrNanReal(value) && (value > 0 || (allow_zero && value == 0)), comm, PETSC_ERR_USER_INPUT, "%s must be a %s number, not %g", opt, allow_zero ? "finite non-negative" : "finite positive", (double)value);
+  PetscFunctionReturn(0);
+}
+
+/*@
+  ClothSetFromOptions - reads the -hc_ options (listed by -help) and the effects the scene names
+
+  Options Database Keys: see the option table in docs/options.md, or run with -help
+@*/
+PetscErrorCode ClothSetFromOptions(Cloth cloth)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  PetscInt  fail = cloth->ksp_fail_error, guess = cloth->explicit_guess, orient = cloth->horizontal, n = 3, npin = 0;
+  PetscBool set, flg;
+  char      output[PETSC_MAX_PATH_LEN];
+  PetscInt  pins[4096];
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(PetscStrncpy(output, cloth->output, sizeof(output)));
+  PetscObjectOptionsBegin((PetscObject)cloth);
+  PetscCall(PetscOptionsEnum("-hc_integrator", "Time integrator", "ClothSetIntegrator", ClothIntegrators, (PetscEnum)cloth->integrator, (PetscEnum *)&cloth->integrator, NULL));
+  PetscCall(PetscOptionsReal("-hc_dt", "Time step h (s)", "ClothSetTimeStep", cloth->dt, &cloth->dt, NULL));
+  PetscCall(PetscOptionsInt("-hc_steps", "Number of time steps", "ClothSetSteps", cloth->steps, &cloth->steps, NULL));
+  PetscCall(PetscOptionsReal("-hc_hybrid_threshold", "Bound on kappa = (h/m)(k_s h + 2 k_d) below which a particle's springs are explicit", "", cloth->threshold, &cloth->threshold, NULL));
+  PetscCall(PetscOptionsString("-hc_output", "HDF5 output file (an XDMF file is written beside it); none for no output", "", output, output, sizeof(output), NULL));
+  PetscCall(PetscOptionsInt("-hc_output_every", "Write positions and velocities every K steps", "", cloth->output_every, &cloth->output_every, NULL));
+  PetscCall(PetscOptionsInt("-hc_nx", "Grid particles along the width", "", cloth->nx, &cloth->nx, NULL));
+  PetscCall(PetscOptionsInt("-hc_ny", "Grid particles along the height", "", cloth->ny, &cloth->ny, NULL));
+  PetscCall(PetscOptionsReal("-hc_width", "Cloth width (m)", "", cloth->width, &cloth->width, NULL));
+  PetscCall(PetscOptionsReal("-hc_height", "Cloth height (m)", "", cloth->height, &cloth->height, NULL));
+  PetscCall(PetscOptionsReal("-hc_density", "Areal density (kg/m^2); each particle carries the area nearest to it", "", cloth->density, &cloth->density, NULL));
+  PetscCall(PetscOptionsReal("-hc_mass", "Mass of every particle (kg); overrides -hc_density", "", cloth->particle_mass, &cloth->particle_mass, &set));
+  PetscCheck(!set || cloth->particle_mass > 0, comm, PETSC_ERR_USER_INPUT, "-hc_mass must be a finite positive number, not %g", (double)cloth->particle_mass);
+  PetscCall(PetscOptionsEList("-hc_orientation", "Grid hanging in the x-z plane or lying in the x-y plane", "", ClothOrient, 2, ClothOrient[orient], &orient, NULL));
+  cloth->horizontal = (PetscBool)orient;
+  PetscCall(PetscOptionsRealArray("-hc_origin", "Position of particle (0,0), the top-left corner: x,y,z (m)", "", cloth->origin, &n, &set));
+  PetscCheck(!set || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_origin takes 3 values x,y,z, not %" PetscInt_FMT, n);
+  PetscCall(PetscOptionsReal("-hc_initial_stretch", "Initial positions: the rest shape scaled by this factor about its centroid", "", cloth->initial_stretch, &cloth->initial_stretch, NULL));
+  PetscCall(PetscOptionsReal("-hc_ks", "Structural stretch stiffness (N/m)", "", cloth->material[CLOTH_STRUCTURAL].k, &cloth->material[CLOTH_STRUCTURAL].k, NULL));
+  PetscCall(PetscOptionsReal("-hc_kc", "Structural compression stiffness (N/m)", "", cloth->material[CLOTH_STRUCTURAL].kc, &cloth->material[CLOTH_STRUCTURAL].kc, NULL));
+  PetscCall(PetscOptionsReal("-hc_kshear", "Shear spring stiffness (N/m)", "", cloth->material[CLOTH_SHEAR].k, &cloth->material[CLOTH_SHEAR].k, NULL));
+  PetscCall(PetscOptionsReal("-hc_kbend", "Bending spring stiffness (N/m); 0 leaves bending out", "", cloth->material[CLOTH_BENDING].k, &cloth->material[CLOTH_BENDING].k, NULL));
+  PetscCall(PetscOptionsReal("-hc_kd", "Damping coefficient along every spring (N s/m)", "", cloth->material[CLOTH_STRUCTURAL].kd, &cloth->material[CLOTH_STRUCTURAL].kd, &set));
+  if (set) cloth->material[CLOTH_SHEAR].kd = cloth->material[CLOTH_BENDING].kd = cloth->material[CLOTH_STRUCTURAL].kd;
+  PetscCall(PetscOptionsString("-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", "", cloth->pin_names, cloth->pin_names, sizeof(cloth->pin_names), NULL));
+  npin = (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins);
+  PetscCall(PetscOptionsIntArray("-hc_pin_indices", "Pinned particles by input index", "", pins, &npin, &set));
+  if (set) {
+    PetscCall(PetscFree(cloth->pin_indices));
+    PetscCall(PetscMalloc1(npin, &cloth->pin_indices));
+    PetscCall(PetscArraycpy(cloth->pin_indices, pins, npin));
+    cloth->npin_indices = npin;
+  }
+  PetscCall(PetscOptionsEList("-hc_ksp_fail", "When the linear solve fails: stop with an error, or warn and go on", "", ClothKSPFail, 2, ClothKSPFail[fail], &fail, NULL));
+  cloth->ksp_fail_error = (PetscBool)fail;
+  PetscCall(PetscOptionsEList("-hc_initial_guess", "Initial guess of the linear solve: explicit (h M^-1 f, the paper's) or zero", "", ClothGuess, 2, ClothGuess[guess], &guess, NULL));
+  cloth->explicit_guess = (PetscBool)guess;
+  PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
+  PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscOptionsEnd();
+
+  PetscCall(PetscStrcmp(output, "none", &flg));
+  PetscCall(PetscStrncpy(cloth->output, flg ? "" : output, sizeof(cloth->output)));
+  PetscCall(CheckPositive(comm, "-hc_dt", cloth->dt, PETSC_FALSE));
+  PetscCheck(cloth->steps > 0, comm, PETSC_ERR_USER_INPUT, "-hc_steps must be positive, not %" PetscInt_FMT, cloth->steps);
+  PetscCheck(cloth->output_every > 0, comm, PETSC_ERR_USER_INPUT, "-hc_output_every must be positive, not %" PetscInt_FMT, cloth->output_every);
+  PetscCall(CheckPositive(comm, "-hc_hybrid_threshold", cloth->threshold, PETSC_TRUE));
+  if (!cloth->user_mesh) {
+    PetscCheck(cloth->nx >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_nx must be at least 2, not %" PetscInt_FMT, cloth->nx);
+    PetscCheck(cloth->ny >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_ny must be at least 2, not %" PetscInt_FMT, cloth->ny);
+    PetscCheck((PetscReal)cloth->nx * cloth->ny < PETSC_MAX_INT / 16, comm, PETSC_ERR_USER_INPUT, "-hc_nx %" PetscInt_FMT " x -hc_ny %" PetscInt_FMT " is too many particles for 32-bit indices", cloth->nx, cloth->ny);
+    PetscCall(CheckPositive(comm, "-hc_width", cloth->width, PETSC_FALSE));
+    PetscCall(CheckPositive(comm, "-hc_height", cloth->height, PETSC_FALSE));
+    if (cloth->particle_mass <= 0) PetscCall(CheckPositive(comm, "-hc_density", cloth->density, PETSC_FALSE));
+  }
+  PetscCall(CheckPositive(comm, "-hc_initial_stretch", cloth->initial_stretch, PETSC_FALSE));
+  for (PetscInt c = 0; c < 3; c++) PetscCheck(!PetscIsInfOrNanReal(cloth->origin[c]), comm, PETSC_ERR_USER_INPUT, "-hc_origin: component %" PetscInt_FMT " is not finite", c);
+  PetscCall(CheckPositive(comm, "-hc_ks", cloth->material[CLOTH_STRUCTURAL].k, PETSC_FALSE));
+  PetscCall(CheckPositive(comm, "-hc_kc", cloth->material[CLOTH_STRUCTURAL].kc, PETSC_FALSE));
+  PetscCall(CheckPositive(comm, "-hc_kshear", cloth->material[CLOTH_SHEAR].k, PETSC_TRUE));
+  PetscCall(CheckPositive(comm, "-hc_kbend", cloth->material[CLOTH_BENDING].k, PETSC_TRUE));
+  PetscCall(CheckPositive(comm, "-hc_kd", cloth->material[CLOTH_STRUCTURAL].kd, PETSC_TRUE));
+  cloth->material[CLOTH_SHEAR].kc   = cloth->material[CLOTH_SHEAR].k;
+  cloth->material[CLOTH_BENDING].kc = cloth->material[CLOTH_BENDING].k;
+  PetscCall(ClothEffectsDestroy(cloth));
+  PetscCall(ClothEffectsCreate(cloth));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSetUp(Cloth cloth)
+{
+  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
+  PetscMPIInt rank;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  if (cloth->setupcalled) PetscFunctionReturn(0);
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (!cloth->user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));
+  PetscCheck(cloth->mesh.np > 0, comm, PETSC_ERR_USER_INPUT, "The cloth has no particles");
+  cloth->np_global     = cloth->mesh.np;
+  cloth->nquads_global = cloth->mesh.nquads;
+  for (PetscInt p = 0; p < cloth->mesh.np; p++) PetscCall(CheckPositive(comm, "particle mass", cloth->mesh.mass[p], PETSC_FALSE));
+  PetscCall(ClothMeshApplyPins(cloth, &cloth->mesh));
+  cloth->npinned_global = 0;
+  for (PetscInt p = 0; p < cloth->mesh.np; p++) cloth->npinned_global += cloth->mesh.pinned[p];
+  for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) cloth->counts[f] = 0;
+  for (PetscInt s = 0; s < cloth->mesh.ns; s++) cloth->counts[cloth->mesh.family[s]]++;
+  PetscCall(ClothDistribute(cloth));
+  PetscCall(VecDuplicate(cloth->X, &cloth->Xs));
+  PetscCall(VecDuplicate(cloth->X, &cloth->Vs));
+  PetscCall(VecDuplicate(cloth->F, &cloth->Kx));
+  PetscCall(VecDuplicate(cloth->F, &cloth->Kv));
+  PetscCall(PetscMalloc4(CLOTH_NUM_FAMILIES * (cloth->nlocal + cloth->nghost), &cloth->pass, cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev));
+  for (PetscInt s = 0; s < cloth->springs.n; s++) cloth->implicit_prev[s] = PETSC_FALSE;
+  if (cloth->integrator == CLOTH_IMPLICIT || cloth->integrator == CLOTH_HYBRID) PetscCall(ClothSystemCreateKSP(cloth));
+  /* rank 0 keeps the whole mesh for the output file */
+  if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  cloth->setupcalled = PETSC_TRUE;
+  if (cloth->view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
+  PetscFunctionReturn(0);
+}
+
+/* Non-finite energy means the state blew up: stop loudly rather than write garbage */
+static PetscErrorCode CheckFinite(Cloth cloth)
+{
+  PetscFunctionBegin;
+  PetscCheck(!PetscIsInfOrNanReal(cloth->stats.kinetic_energy + cloth->stats.potential_energy), PetscObjectComm((PetscObject)cloth), PETSC_ERR_FP, "Step %" PetscInt_FMT " (t = %g): the state is no longer finite (%s with -hc_dt %g); lower -hc_dt or use -hc_integrator implicit or hybrid", cloth->step, (double)cloth->time, ClothIntegrators[cloth->integrator], (double)cloth->dt);
+  PetscFunctionReturn(0);
+}
+
+/*@
+  ClothStep - advances the cloth by one time step of the chosen integrator and fills its stats
+@*/
+PetscErrorCode ClothStep(Cloth cloth)
+{
+  PetscLogDouble t0, t1;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(ClothSetUp(cloth));
+  PetscCall(PetscTime(&t0));
+  PetscCall(PetscLogEventBegin(CLOTH_Step, cloth, 0, 0, 0));
+  cloth->stats.implicit_particles = 0;
+  cloth->stats.subregions         = 0;
+  cloth->stats.ksp_iterations     = 0;
+  cloth->stats.ksp_residual       = 0;
+  cloth->stats.ksp_reason         = KSP_CONVERGED_ITERATING;
+  if (cloth->integrator == CLOTH_RK4) PetscCall(ClothStepRK4(cloth));
+  else PetscCall(ClothStepEuler(cloth));
+  cloth->step++;
+  cloth->time = cloth->step * cloth->dt;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  PetscCall(PetscLogEventEnd(CLOTH_Step, cloth, 0, 0, 0));
+  PetscCall(PetscTime(&t1));
+  cloth->stats.step         = cloth->step;
+  cloth->stats.time         = cloth->time;
+  cloth->stats.wall_seconds = t1 - t0;
+  PetscCall(CheckFinite(cloth));
+  PetscFunctionReturn(0);
+}
+
+/* Options given but never read, after the first step (by then every solver has read its own) */
+static PetscErrorCode WarnUnusedOptions(Cloth cloth)
+{
+  PetscInt  n;
+  char    **names, **values;
+
+  PetscFunctionBegin;
+  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscBool finalize_only;
+
+    /* read only at PetscFinalize */
+    PetscCall(PetscStrInList(names[i], "options_left,malloc_dump,malloc_debug,objects_dump,memory_view,log_view,log_view_memory", ',', &finalize_only));
+    if (!finalize_only) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: option -%s%s%s was set but never used: misspelled, or not for this scene?\n", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
+  }
+  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start)
+{
+  const ClothStats *s = &cloth->stats;
+  PetscLogDouble    now;
+  PetscReal         elapsed, left;
+  const PetscInt    nfree = cloth->np_global - cloth->npinned_global;
+
+  PetscFunctionBegin;
+  PetscCall(PetscTime(&now));
+  elapsed = now - start;
+  left    = elapsed / cloth->step * (cloth->steps - cloth->step);
+  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "%6" PetscInt_FMT " t %.4f E %.6e (K %.3e U %.6e) implicit %" PetscInt_FMT " (%.1f%%) subregions %" PetscInt_FMT " KSP %" PetscInt_FMT " %s res %.2e | %.1f s, %.1f s left\n", s->step, (double)s->time, (double)(s->kinetic_energy + s->potential_energy), (double)s->kinetic_energy, (double)s->potential_energy, s->implicit_particles, 100.0 * s->implicit_particles / PetscMax(1, nfree), s->subregions, s->ksp_iterations, s->ksp_reason ? KSPConvergedReasons[s->ksp_reason] : "-", (double)s->ksp_residual, elapsed, left));
+  PetscFunctionReturn(0);
+}
+
+/*@
+  ClothRun - runs -hc_steps steps, writing output every -hc_output_every steps; the output file
+  is marked complete only when the run ends well
+@*/
+PetscErrorCode ClothRun(Cloth cloth)
+{
+  PetscLogDouble start, last = 0, now;
+  PetscMPIInt    rank;
+  PetscBool      tty;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(ClothSetUp(cloth));
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  tty = (PetscBool)(!rank && isatty(STDOUT_FILENO) && !cloth->monitor);
+  if (cloth->output[0]) PetscCall(ClothOutputOpen(cloth));
+  PetscCall(PetscTime(&start));
+  for (PetscInt k = cloth->step; k < cloth->steps; k++) {
+    PetscCall(ClothStep(cloth));
+    if (!cloth->warned_options) {
+      PetscCall(WarnUnusedOptions(cloth));
+      cloth->warned_options = PETSC_TRUE;
+    }
+    if (cloth->out) PetscCall(ClothOutputStats(cloth));
+    if (cloth->step % cloth->output_every == 0 || cloth->step == cloth->steps) {
+      if (cloth->out) PetscCall(ClothOutputStep(cloth));
+      if (cloth->monitor) PetscCall(Monitor(cloth, start));
+    }
+    PetscCall(PetscTime(&now));
+    if (tty && (now - last > 0.5 || cloth->step == cloth->steps)) {
+      const PetscReal left = (now - start) / cloth->step * (cloth->steps - cloth->step);
+
+      printf("\rstep %" PetscInt_FMT "/%" PetscInt_FMT "  t %.3f  %.0f s elapsed, %.0f s left   ", cloth->step, cloth->steps, (double)cloth->time, now - start, (double)left);
+      if (cloth->step == cloth->steps) printf("\n");
+      fflush(stdout);
+      last = now;
+    }
+  }
+  if (cloth->out) PetscCall(ClothOutputClose(cloth, PETSC_TRUE));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
+{
+  PetscBool   ascii;
+  PetscMPIInt size;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  if (!viewer) PetscCall(PetscViewerASCIIGetStdout(PetscObjectComm((PetscObject)cloth), &viewer));
+  PetscCall(PetscObjectTypeCompare((PetscObject)viewer, PETSCVIEWERASCII, &ascii));
+  if (!ascii) PetscFunctionReturn(0);
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
+  PetscCall(PetscObjectPrintClassNamePrefixType((PetscObject)cloth, viewer));
+  PetscCall(PetscViewerASCIIPushTab(viewer));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "integrator %s, dt %g, %" PetscInt_FMT " steps, hybrid threshold %g\n", ClothIntegrators[cloth->integrator], (double)cloth->dt, cloth->steps, (double)cloth->threshold));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "particles %" PetscInt_FMT " (%" PetscInt_FMT " pinned) on %d ranks; springs structural %" PetscInt_FMT ", shear %" PetscInt_FMT ", bending %" PetscInt_FMT "\n", cloth->np_global, cloth->npinned_global, size, cloth->counts[0], cloth->counts[1], cloth->counts[2]));
+  for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) PetscCall(PetscViewerASCIIPrintf(viewer, "%s: k %g, kc %g, kd %g\n", ClothSpringFamilies[f], (double)cloth->material[f].k, (double)cloth->material[f].kc, (double)cloth->material[f].kd));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "effects:"));
+  PetscCall(PetscViewerASCIIUseTabs(viewer, PETSC_FALSE));
+  if (!cloth->effects) PetscCall(PetscViewerASCIIPrintf(viewer, " none"));
+  for (ClothEffect e = cloth->effects; e; e = e->next) PetscCall(PetscViewerASCIIPrintf(viewer, " %s", e->name));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "\n"));
+  PetscCall(PetscViewerASCIIUseTabs(viewer, PETSC_TRUE));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "output: %s\n", cloth->output[0] ? cloth->output : "none"));
+  if (cloth->ksp) PetscCall(KSPView(cloth->ksp, viewer));
+  PetscCall(PetscViewerASCIIPopTab(viewer));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothDestroy(Cloth *cloth)
+{
+  Cloth c;
+
+  PetscFunctionBegin;
+  if (!*cloth) PetscFunctionReturn(0);
+  c = *cloth;
+  PetscValidHeaderSpecific(c, CLOTH_CLASSID, 1);
+  if (--((PetscObject)c)->refct > 0) {
+    *cloth = NULL;
+    PetscFunctionReturn(0);
+  }
+  if (c->out) PetscCall(ClothOutputClose(c, PETSC_FALSE));
+  PetscCall(ClothMeshDestroy(&c->mesh));
+  PetscCall(PetscFree(c->ghosts));
+  PetscCall(PetscFree3(c->input_of_global, c->mass, c->pinned));
+  PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));
+  PetscCall(PetscFree4(c->pass, c->kappa, c->row, c->implicit_prev));
+  PetscCall(PetscFree(c->pin_indices));
+  PetscCall(VecDestroy(&c->X));
+  PetscCall(VecDestroy(&c->V));
+  PetscCall(VecDestroy(&c->F));
+  PetscCall(VecDestroy(&c->Xs));
+  PetscCall(VecDestroy(&c->Vs));
+  PetscCall(VecDestroy(&c->Kx));
+  PetscCall(VecDestroy(&c->Kv));
+  PetscCall(VecDestroy(&c->label));
+  PetscCall(VecDestroy(&c->natural));
+  PetscCall(VecScatterDestroy(&c->to_natural));
+  PetscCall(MatDestroy(&c->A));
+  PetscCall(VecDestroy(&c->b));
+  PetscCall(VecDestroy(&c->dv));
+  PetscCall(VecDestroy(&c->r));
+  PetscCall(KSPDestroy(&c->ksp));
+  PetscCall(ClothEffectsDestroy(c));
+  PetscCall(PetscHeaderDestroy(cloth));
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,156 @@
+/* The private Cloth struct, shared by the library's files only. */
+#ifndef CLOTHIMPL_H
+#define CLOTHIMPL_H
+
+#include <hycloth.h>
+#include <petsc/private/petscimpl.h>
+
+/* The whole cloth in input numbering, as a mesh source builds it. Every rank builds it at set-up;
+   rank 0 keeps it for the output file, the others free it once their local part is extracted. */
+typedef struct {
+  PetscInt           np;   /* particles */
+  PetscReal         *X;    /* rest positions, 3 per particle */
+  PetscReal         *mass; /* per particle */
+  PetscBool         *pinned;
+  PetscInt           ns;   /* springs */
+  PetscInt          *ends; /* 2 per spring, input indices */
+  ClothSpringFamily *family;
+  PetscInt           nquads; /* display faces, 4 indices each */
+  PetscInt          *quads;
+} ClothMesh;
+
+/* Material of one spring family: stretch stiffness k, compression stiffness kc (structural only;
+   the others compress with k) and damping kd along the spring */
+typedef struct {
+  PetscReal k, kc, kd;
+} ClothSpringMaterial;
+
+/* The springs a rank computes: those with at least one owned end, ends in local numbering
+   (owned particles first, then ghosts, as in VecGhostGetLocalForm) */
+typedef struct {
+  PetscInt           n;
+  PetscInt          *ends;
+  ClothSpringFamily *family;
+  PetscReal         *rest;
+  PetscBool         *implicit; /* this step's verdict of the criterion */
+} ClothLocalSprings;
+
+typedef struct _ClothEffect *ClothEffect;
+
+typedef struct _ClothOps {
+  int dummy;
+} ClothOps;
+
+struct _p_Cloth {
+  PETSCHEADER(ClothOps);
+  /* options */
+  ClothIntegrator     integrator;
+  PetscReal           dt;
+  PetscInt            steps;
+  PetscReal           threshold; /* kappa bound of the criterion */
+  PetscInt            nx, ny;
+  PetscReal           width, height;
+  PetscReal           particle_mass, density;
+  PetscBool           horizontal;
+  PetscReal           origin[3];
+  PetscReal           initial_stretch;
+  ClothSpringMaterial material[CLOTH_NUM_FAMILIES];
+  PetscReal           gravity[3];
+  char                output[PETSC_MAX_PATH_LEN]; /* empty: no output */
+  PetscInt            output_every;
+  PetscBool           monitor, view;
+  PetscBool           ksp_fail_error;
+  PetscBool           explicit_guess; /* dv0 = h M^-1 f, as in the paper */
+  char                pin_names[PETSC_MAX_PATH_LEN];
+  PetscInt           *pin_indices, npin_indices;
+
+  /* the mesh, and who owns what */
+  ClothMesh mesh;
+  PetscBool user_mesh;
+  PetscInt  nlocal, nghost, rstart; /* owned particles, ghosts, first owned global index */
+  PetscInt *ghosts;                 /* global indices of ghosts */
+  PetscInt *input_of_global;        /* natural (input) index of each owned and ghost particle */
+  PetscReal *mass;                  /* owned + ghosts */
+  PetscBool *pinned;                /* owned + ghosts */
+  PetscInt   np_global, npinned_global, nquads_global;
+  PetscInt   counts[CLOTH_NUM_FAMILIES];
+  ClothLocalSprings springs;
+
+  /* state: ghosted block vectors of positions and velocities */
+  Vec        X, V;
+  Vec        F;        /* forces on owned particles */
+  Vec        Xs, Vs;   /* RK4 stage state */
+  Vec        Kx, Kv;   /* RK4 accumulators */
+  Vec        label;    /* ghosted scalar vector for per-particle exchange */
+  Vec        natural;  /* block vector in input order, for output */
+  VecScatter to_natural;
+
+  /* the criterion and the implicit system */
+  PetscBool *pass;     /* owned + ghosts, CLOTH_NUM_FAMILIES flags each */
+  PetscReal *kappa;    /* owned: the largest kappa over families */
+  PetscInt  *row;      /* owned + ghosts: global row block of the implicit system, -1 if none */
+  PetscInt   nimplicit_local;
+  Mat        A;
+  Vec        b, dv, r;
+  KSP        ksp;
+  PetscBool  pattern_changed;
+  PetscBool *implicit_prev; /* verdict of the step the matrix was built for */
+
+  /* effects built from the scene */
+  ClothEffect effects;
+
+  /* run state */
+  PetscReal  time;
+  PetscInt   step;
+  ClothStats stats;
+  PetscBool  setupcalled;
+  PetscBool  warned_options;
+  struct _ClothOutput *out;
+};
+
+PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step;
+
+/* mesh sources */
+PETSC_INTERN PetscErrorCode ClothMeshCreateGrid(Cloth, ClothMesh *);
+PETSC_INTERN PetscErrorCode ClothMeshDestroy(ClothMesh *);
+PETSC_INTERN PetscErrorCode ClothMeshApplyPins(Cloth, ClothMesh *);
+
+/* spring force and Jacobian of one spring (springs.c) */
+PETSC_INTERN void      ClothSpringEval(const PetscReal[3], const PetscReal[3], const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *, PetscReal[3], PetscReal[9], PetscReal[9]);
+PETSC_INTERN PetscReal ClothSpringEnergy(const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *);
+PETSC_INTERN PetscReal ClothSpringTangentStiffness(const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *);
+
+/* ownership and communication (partition.c) */
+PETSC_INTERN PetscErrorCode ClothDistribute(Cloth);
+PETSC_INTERN PetscErrorCode ClothGhostUpdate(Cloth, Vec);
+PETSC_INTERN PetscErrorCode ClothExchangeLabels(Cloth, const PetscReal[], PetscReal[]);
+
+/* forces and energies (forces.c) */
+PETSC_INTERN PetscErrorCode ClothComputeForces(Cloth, Vec, Vec, Vec);
+PETSC_INTERN PetscErrorCode ClothComputeEnergies(Cloth, PetscReal *, PetscReal *);
+
+/* criterion and subregions (criterion.c) */
+PETSC_INTERN PetscErrorCode ClothEvaluateCriterion(Cloth);
+PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *);
+
+/* the implicit system (system.c) */
+PETSC_INTERN PetscErrorCode ClothSystemCreateKSP(Cloth);
+PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec);
+
+/* integrators (step.c, rk4.c) */
+PETSC_INTERN PetscErrorCode ClothStepEuler(Cloth);
+PETSC_INTERN PetscErrorCode ClothStepRK4(Cloth);
+
+/* effects (effects/) */
+PETSC_INTERN PetscErrorCode ClothEffectsCreate(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsAddForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);
+
+/* output (output.c) */
+PETSC_INTERN PetscErrorCode ClothOutputOpen(Cloth);
+PETSC_INTERN PetscErrorCode ClothOutputStats(Cloth);
+PETSC_INTERN PetscErrorCode ClothOutputStep(Cloth);
+PETSC_INTERN PetscErrorCode ClothOutputClose(Cloth, PetscBool);
+
+#endif

@@ -1,0 +1,186 @@
+/* The paper's locally adaptive criterion (eq. 7) and the independent subregions.
+
+   Rule, per particle i and spring family F (structural, shear, bending):
+     k_F(i)  = the largest current tangent stiffness of the family-F springs at i (k when
+               stretched, kc for a compressed structural spring),
+     kd_F(i) = the largest damping coefficient of those springs,
+     kappa_F(i) = (h / m_i) (k_F(i) h + 2 kd_F(i)).
+   i passes F when kappa_F(i) <= threshold (a family with no spring at i passes; a pinned particle
+   passes everything, it does not move). A spring of family F is explicit when both its ends pass
+   F, implicit otherwise, so the matrix stays symmetric. `explicit` makes every spring explicit,
+   `implicit` every spring implicit. */
+#include "clothimpl.h"
+
+static PetscErrorCode AllSprings(Cloth cloth, PetscBool implicit)
+{
+  PetscFunctionBegin;
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+
+    cloth->springs.implicit[s] = (PetscBool)(implicit && !(cloth->pinned[a] && cloth->pinned[b]));
+  }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode HybridSplit(Cloth cloth)
+{
+  const PetscInt  nl = cloth->nlocal, nt = nl + cloth->nghost;
+  const PetscReal h  = cloth->dt;
+  PetscReal      *kmax, *kdmax, *bits, *ghostbits;
+  Vec             Xl;
+  const PetscScalar *x;
+
+  PetscFunctionBegin;
+  PetscCall(PetscCalloc2(CLOTH_NUM_FAMILIES * nl, &kmax, CLOTH_NUM_FAMILIES * nl, &kdmax));
+  PetscCall(PetscMalloc2(nl, &bits, nt, &ghostbits));
+  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt             a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+    const ClothSpringFamily    fam = cloth->springs.family[s];
+    const ClothSpringMaterial *mat = &cloth->material[fam];
+    const PetscReal            kt  = ClothSpringTangentStiffness(&x[3 * a], &x[3 * b], cloth->springs.rest[s], fam, mat);
+
+    if (a < nl) {
+      kmax[CLOTH_NUM_FAMILIES * a + fam]  = PetscMax(kmax[CLOTH_NUM_FAMILIES * a + fam], kt);
+      kdmax[CLOTH_NUM_FAMILIES * a + fam] = PetscMax(kdmax[CLOTH_NUM_FAMILIES * a + fam], mat->kd);
+    }
+    if (b < nl) {
+      kmax[CLOTH_NUM_FAMILIES * b + fam]  = PetscMax(kmax[CLOTH_NUM_FAMILIES * b + fam], kt);
+      kdmax[CLOTH_NUM_FAMILIES * b + fam] = PetscMax(kdmax[CLOTH_NUM_FAMILIES * b + fam], mat->kd);
+    }
+  }
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  for (PetscInt l = 0; l < nl; l++) {
+    PetscInt pass = 0;
+
+    cloth->kappa[l] = 0;
+    for (PetscInt fam = 0; fam < CLOTH_NUM_FAMILIES; fam++) {
+      const PetscReal kappa = cloth->pinned[l] ? 0 : (h / cloth->mass[l]) * (kmax[CLOTH_NUM_FAMILIES * l + fam] * h + 2 * kdmax[CLOTH_NUM_FAMILIES * l + fam]);
+
+      cloth->kappa[l] = PetscMax(cloth->kappa[l], kappa);
+      if (kappa <= cloth->threshold) pass |= 1 << fam;
+    }
+    bits[l] = pass;
+  }
+  /* a spring's verdict needs the other end's too */
+  PetscCall(ClothExchangeLabels(cloth, bits, ghostbits));
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+    const PetscInt both = (PetscInt)ghostbits[a] & (PetscInt)ghostbits[b];
+
+    cloth->springs.implicit[s] = (PetscBool)(!(both & (1 << cloth->springs.family[s])) && !(cloth->pinned[a] && cloth->pinned[b]));
+  }
+  PetscCall(PetscFree2(kmax, kdmax));
+  PetscCall(PetscFree2(bits, ghostbits));
+  PetscFunctionReturn(0);
+}
+
+/* Decide which springs are implicit this step, number the implicit particles (the rows of the
+   system, contiguous per rank) and note whether the matrix pattern changed */
+PetscErrorCode ClothEvaluateCriterion(Cloth cloth)
+{
+  const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
+  PetscInt       nimpl = 0, start;
+  PetscReal     *rows, *lrows;
+  PetscBool      changed = PETSC_FALSE;
+
+  PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(CLOTH_Criterion, cloth, 0, 0, 0));
+  switch (cloth->integrator) {
+  case CLOTH_HYBRID:
+    PetscCall(HybridSplit(cloth));
+    break;
+  case CLOTH_IMPLICIT:
+    PetscCall(AllSprings(cloth, PETSC_TRUE));
+    break;
+  default:
+    PetscCall(AllSprings(cloth, PETSC_FALSE));
+  }
+  for (PetscInt l = 0; l < nt; l++) cloth->row[l] = -1;
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    if (!cloth->springs.implicit[s]) continue;
+    for (PetscInt e = 0; e < 2; e++) {
+      const PetscInt p = cloth->springs.ends[2 * s + e];
+
+      if (p < nl && !cloth->pinned[p]) cloth->row[p] = 0;
+    }
+  }
+  PetscCall(PetscMalloc2(nl, &rows, nt, &lrows));
+  for (PetscInt l = 0; l < nl; l++)
+    if (cloth->row[l] == 0) nimpl++;
+  PetscCallMPI(MPI_Scan(&nimpl, &start, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  start -= nimpl;
+  cloth->nimplicit_local = nimpl;
+  for (PetscInt l = 0, k = start; l < nl; l++) rows[l] = cloth->row[l] == 0 ? k++ : -1;
+  PetscCall(ClothExchangeLabels(cloth, rows, lrows));
+  for (PetscInt l = 0; l < nt; l++) cloth->row[l] = (PetscInt)lrows[l];
+  PetscCall(PetscFree2(rows, lrows));
+
+  for (PetscInt s = 0; s < cloth->springs.n && !changed; s++) changed = (PetscBool)(cloth->springs.implicit[s] != cloth->implicit_prev[s]);
+  PetscCallMPI(MPIU_Allreduce(&changed, &cloth->pattern_changed, 1, MPIU_BOOL, MPI_LOR, PetscObjectComm((PetscObject)cloth)));
+  if (!cloth->A) cloth->pattern_changed = PETSC_TRUE;
+  PetscCall(PetscArraycpy(cloth->implicit_prev, cloth->springs.implicit, cloth->springs.n));
+  PetscCall(PetscLogEventEnd(CLOTH_Criterion, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+static PetscInt Find(PetscInt *parent, PetscInt i)
+{
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i         = parent[i];
+  }
+  return i;
+}
+
+/* Connected components of the implicit spring graph over the implicit particles, in parallel:
+   union-find on each rank's springs, then the smallest row number of each component spreads
+   across ranks through the ghosts until nothing changes. Pinned particles are no node: two
+   regions that meet only at a pin are independent. */
+PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count)
+{
+  const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
+  PetscInt      *parent, roots = 0;
+  PetscReal     *label, *local, *best;
+  PetscBool      changed = PETSC_TRUE;
+
+  PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(CLOTH_Subregions, cloth, 0, 0, 0));
+  PetscCall(PetscMalloc4(nt, &parent, nl, &label, nt, &local, nt, &best));
+  for (PetscInt l = 0; l < nl; l++) label[l] = cloth->row[l];
+  PetscCall(ClothExchangeLabels(cloth, label, local));
+  for (PetscInt l = 0; l < nt; l++) parent[l] = l;
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+
+    if (cloth->springs.implicit[s] && cloth->row[a] >= 0 && cloth->row[b] >= 0) {
+      const PetscInt ra = Find(parent, a), rb = Find(parent, b);
+
+      if (ra != rb) parent[PetscMax(ra, rb)] = PetscMin(ra, rb);
+    }
+  }
+  while (changed) {
+    PetscBool mine = PETSC_FALSE;
+
+    for (PetscInt l = 0; l < nt; l++) best[l] = PETSC_MAX_REAL;
+    for (PetscInt l = 0; l < nt; l++)
+      if (cloth->row[l] >= 0) best[Find(parent, l)] = PetscMin(best[Find(parent, l)], local[l]);
+    for (PetscInt l = 0; l < nl; l++) {
+      if (cloth->row[l] < 0) continue;
+      if (best[Find(parent, l)] < label[l]) {
+        label[l] = best[Find(parent, l)];
+        mine     = PETSC_TRUE;
+      }
+    }
+    PetscCallMPI(MPIU_Allreduce(&mine, &changed, 1, MPIU_BOOL, MPI_LOR, PetscObjectComm((PetscObject)cloth)));
+    if (changed) PetscCall(ClothExchangeLabels(cloth, label, local));
+  }
+  for (PetscInt l = 0; l < nl; l++)
+    if (cloth->row[l] >= 0 && label[l] == cloth->row[l]) roots++;
+  PetscCallMPI(MPIU_Allreduce(&roots, count, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  PetscCall(PetscFree4(parent, label, local, best));
+  PetscCall(PetscLogEventEnd(CLOTH_Subregions, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}

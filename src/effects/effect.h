@@ -1,0 +1,22 @@
+/* The small interface every effect implements. The scene names its effects (-hc_effects); only
+   those are built, so an effect the scene does not name costs nothing. */
+#ifndef CLOTH_EFFECT_H
+#define CLOTH_EFFECT_H
+
+#include "../clothimpl.h"
+
+struct _ClothEffect {
+  char          name[64];
+  PetscLogEvent event;
+  void         *ctx;
+  /* add the effect's force on each owned particle; x, v are local forms (owned, then ghosts) */
+  PetscErrorCode (*addforces)(ClothEffect, Cloth, const PetscReal *, const PetscReal *, PetscReal *);
+  /* this rank's share of the effect's potential energy (NULL: none) */
+  PetscErrorCode (*energy)(ClothEffect, Cloth, const PetscReal *, PetscReal *);
+  PetscErrorCode (*destroy)(ClothEffect);
+  ClothEffect next;
+};
+
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Gravity(Cloth, ClothEffect);
+
+#endif

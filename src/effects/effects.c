@@ -1,0 +1,87 @@
+/* The list of effects, built from -hc_effects: exactly the effects the scene names */
+#include "effect.h"
+
+static const struct {
+  const char *name;
+  PetscErrorCode (*create)(Cloth, ClothEffect);
+} registry[] = {
+  {"gravity", ClothEffectCreate_Gravity},
+};
+
+PetscErrorCode ClothEffectsCreate(Cloth cloth)
+{
+  char      *names[16];
+  PetscInt   n = 16;
+  PetscBool  set;
+  ClothEffect *tail = &cloth->effects;
+  char       list[256] = "";
+
+  PetscFunctionBegin;
+  for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(registry); k++) {
+    PetscCall(PetscStrlcat(list, k ? ", " : "", sizeof(list)));
+    PetscCall(PetscStrlcat(list, registry[k].name, sizeof(list)));
+  }
+  names[0] = NULL;
+  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Effects", "Cloth");
+  PetscCall(PetscOptionsStringArray("-hc_effects", "Effects the scene calls for, comma separated, or none", "", names, &n, &set));
+  PetscOptionsEnd();
+  if (!set) {
+    PetscCall(PetscStrallocpy("gravity", &names[0]));
+    n = 1;
+  }
+  for (PetscInt i = 0; i < n; i++) {
+    PetscBool match = PETSC_FALSE, none;
+    size_t    k;
+
+    PetscCall(PetscStrcmp(names[i], "none", &none));
+    for (k = 0; !none && k < PETSC_STATIC_ARRAY_LENGTH(registry) && !match; k++) PetscCall(PetscStrcmp(names[i], registry[k].name, &match));
+    PetscCheck(none || match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: unknown effect '%s'; known effects: %s, or none", names[i], list);
+    if (match) {
+      ClothEffect e;
+      char        event[80];
+
+      for (ClothEffect o = cloth->effects; o; o = o->next) PetscCheck(strcmp(o->name, names[i]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: effect '%s' is named twice", names[i]);
+      PetscCall(PetscNew(&e));
+      PetscCall(PetscStrncpy(e->name, names[i], sizeof(e->name)));
+      PetscCall(PetscSNPrintf(event, sizeof(event), "ClothEffect_%s", names[i]));
+      PetscCall(PetscLogEventRegister(event, CLOTH_CLASSID, &e->event));
+      PetscCall(registry[k - 1].create(cloth, e));
+      *tail = e;
+      tail  = &e->next;
+    }
+    PetscCall(PetscFree(names[i]));
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
+    PetscCall(e->addforces(e, cloth, x, v, f));
+    PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectsEnergy(Cloth cloth, const PetscReal *x, PetscReal *energy)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next)
+    if (e->energy) PetscCall(e->energy(e, cloth, x, energy));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectsDestroy(Cloth cloth)
+{
+  PetscFunctionBegin;
+  while (cloth->effects) {
+    ClothEffect e = cloth->effects;
+
+    cloth->effects = e->next;
+    if (e->destroy) PetscCall(e->destroy(e));
+    PetscCall(PetscFree(e));
+  }
+  PetscFunctionReturn(0);
+}

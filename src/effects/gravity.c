@@ -1,0 +1,53 @@
+/* Gravity: f_i = m_i g, potential energy -m_i g.x_i */
+#include "effect.h"
+
+typedef struct {
+  PetscReal g[3];
+} Gravity;
+
+static PetscErrorCode AddForces_Gravity(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+{
+  const Gravity *grav = (Gravity *)e->ctx;
+
+  PetscFunctionBegin;
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    for (PetscInt c = 0; c < 3; c++) f[3 * l + c] += cloth->mass[l] * grav->g[c];
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Energy_Gravity(ClothEffect e, Cloth cloth, const PetscReal *x, PetscReal *energy)
+{
+  const Gravity *grav = (Gravity *)e->ctx;
+
+  PetscFunctionBegin;
+  for (PetscInt l = 0; l < cloth->nlocal; l++) *energy -= cloth->mass[l] * (grav->g[0] * x[3 * l] + grav->g[1] * x[3 * l + 1] + grav->g[2] * x[3 * l + 2]);
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Destroy_Gravity(ClothEffect e)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(e->ctx));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
+{
+  Gravity  *grav;
+  PetscInt  n = 3;
+  PetscBool set;
+
+  PetscFunctionBegin;
+  PetscCall(PetscNew(&grav));
+  grav->g[2] = -9.81;
+  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Gravity effect", "Cloth");
+  PetscCall(PetscOptionsRealArray("-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "", grav->g, &n, &set));
+  PetscOptionsEnd();
+  PetscCheck(!set || n == 3, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_gravity takes 3 values gx,gy,gz, not %" PetscInt_FMT, n);
+  for (PetscInt c = 0; c < 3; c++) PetscCheck(PetscIsNormalReal(grav->g[c]) || grav->g[c] == 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_gravity: component %" PetscInt_FMT " is %g, not a finite number", c, (double)grav->g[c]);
+  e->ctx       = grav;
+  e->addforces = AddForces_Gravity;
+  e->energy    = Energy_Gravity;
+  e->destroy   = Destroy_Gravity;
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,69 @@
+/* Forces on owned particles (springs, then the scene's effects) and the energies */
+#include "clothimpl.h"
+
+/* F = f(X, V) on owned particles. Updates the ghosts of X and V first. */
+PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
+{
+  Vec                Xl, Vl;
+  const PetscScalar *x, *v;
+  PetscScalar       *f;
+  const PetscInt     nl = cloth->nlocal;
+
+  PetscFunctionBegin;
+  PetscCall(ClothGhostUpdate(cloth, X));
+  PetscCall(ClothGhostUpdate(cloth, V));
+  PetscCall(PetscLogEventBegin(CLOTH_Forces, cloth, 0, 0, 0));
+  PetscCall(VecGhostGetLocalForm(X, &Xl));
+  PetscCall(VecGhostGetLocalForm(V, &Vl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  PetscCall(VecGetArrayRead(Vl, &v));
+  PetscCall(VecGetArray(F, &f));
+  for (PetscInt i = 0; i < 3 * nl; i++) f[i] = 0;
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+    PetscReal      fa[3];
+
+    ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]], fa, NULL, NULL);
+    if (a < nl)
+      for (PetscInt c = 0; c < 3; c++) f[3 * a + c] += fa[c];
+    if (b < nl)
+      for (PetscInt c = 0; c < 3; c++) f[3 * b + c] -= fa[c];
+  }
+  PetscCall(ClothEffectsAddForces(cloth, x, v, f));
+  PetscCall(VecRestoreArray(F, &f));
+  PetscCall(VecRestoreArrayRead(Vl, &v));
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(V, &Vl));
+  PetscCall(VecGhostRestoreLocalForm(X, &Xl));
+  PetscCall(PetscLogEventEnd(CLOTH_Forces, cloth, 0, 0, 0));
+  PetscCall(PetscLogFlops(40.0 * cloth->springs.n));
+  PetscFunctionReturn(0);
+}
+
+/* Kinetic and potential (elastic + effects) energy of the whole cloth, from the current X, V
+   (whose ghosts must be current). Each spring is counted once: by the rank that owns its first end. */
+PetscErrorCode ClothComputeEnergies(Cloth cloth, PetscReal *kinetic, PetscReal *potential)
+{
+  Vec                Xl;
+  const PetscScalar *x, *v;
+  PetscReal          e[2] = {0, 0}, g[2];
+
+  PetscFunctionBegin;
+  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  PetscCall(VecGetArrayRead(cloth->V, &v));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) e[0] += 0.5 * cloth->mass[l] * (v[3 * l] * v[3 * l] + v[3 * l + 1] * v[3 * l + 1] + v[3 * l + 2] * v[3 * l + 2]);
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+
+    if (a < cloth->nlocal) e[1] += ClothSpringEnergy(&x[3 * a], &x[3 * b], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]]);
+  }
+  PetscCall(ClothEffectsEnergy(cloth, x, &e[1]));
+  PetscCall(VecRestoreArrayRead(cloth->V, &v));
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  PetscCall(MPIU_Allreduce(e, g, 2, MPIU_REAL, MPIU_SUM, PetscObjectComm((PetscObject)cloth)));
+  *kinetic   = g[0];
+  *potential = g[1];
+  PetscFunctionReturn(0);
+}

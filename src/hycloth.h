@@ -1,0 +1,82 @@
+/* hycloth: a distributed mass-spring cloth solver with the locally adaptive hybrid
+   (explicit/implicit) integration of the paper in shared/paper, on PETSc.
+
+   Life cycle, in the manner of every PETSc object:
+     ClothCreate -> ClothSetFromOptions -> ClothSetUp -> ClothRun (or ClothStep ...) -> ClothDestroy */
+#ifndef HYCLOTH_H
+#define HYCLOTH_H
+
+#include <petscksp.h>
+
+typedef struct _p_Cloth *Cloth;
+
+PETSC_EXTERN PetscClassId CLOTH_CLASSID;
+
+typedef enum {
+  CLOTH_EXPLICIT, /* symplectic Euler */
+  CLOTH_RK4,      /* classical Runge-Kutta 4, the paper's explicit baseline */
+  CLOTH_IMPLICIT, /* Baraff-Witkin semi-implicit backward Euler, every spring in the system */
+  CLOTH_HYBRID    /* the paper's method: springs implicit only where the criterion fails */
+} ClothIntegrator;
+PETSC_EXTERN const char *const ClothIntegrators[];
+
+typedef enum {
+  CLOTH_STRUCTURAL,
+  CLOTH_SHEAR,
+  CLOTH_BENDING
+} ClothSpringFamily;
+#define CLOTH_NUM_FAMILIES 3
+PETSC_EXTERN const char *const ClothSpringFamilies[];
+
+/* What a step reports: the /stats row of the output file */
+typedef struct {
+  PetscInt           step;
+  PetscReal          time;
+  PetscReal          kinetic_energy;
+  PetscReal          potential_energy; /* elastic + external (gravity) */
+  PetscInt           implicit_particles;
+  PetscInt           subregions; /* connected components of the implicit spring graph */
+  PetscInt           ksp_iterations;
+  PetscReal          ksp_residual; /* true relative residual ||b - A dv|| / ||b|| after the solve */
+  KSPConvergedReason ksp_reason;
+  PetscReal          wall_seconds; /* wall time of this step */
+} ClothStats;
+
+PETSC_EXTERN PetscErrorCode ClothInitializePackage(void);
+PETSC_EXTERN PetscErrorCode ClothFinalizePackage(void);
+
+PETSC_EXTERN PetscErrorCode ClothCreate(MPI_Comm, Cloth *);
+PETSC_EXTERN PetscErrorCode ClothSetFromOptions(Cloth);
+PETSC_EXTERN PetscErrorCode ClothSetUp(Cloth);
+PETSC_EXTERN PetscErrorCode ClothStep(Cloth);
+PETSC_EXTERN PetscErrorCode ClothRun(Cloth);
+PETSC_EXTERN PetscErrorCode ClothView(Cloth, PetscViewer);
+PETSC_EXTERN PetscErrorCode ClothDestroy(Cloth *);
+
+/* A mesh given by the caller instead of the grid of -hc_nx x -hc_ny: positions (3 per particle),
+   masses, and springs as pairs of particle indices with their family. Rest lengths come from the
+   positions; stiffness and damping from the options of each family. Call before ClothSetUp. */
+PETSC_EXTERN PetscErrorCode ClothSetParticles(Cloth, PetscInt, const PetscReal[], const PetscReal[]);
+PETSC_EXTERN PetscErrorCode ClothSetSprings(Cloth, PetscInt, const PetscInt[], const ClothSpringFamily[]);
+PETSC_EXTERN PetscErrorCode ClothSetPinned(Cloth, PetscInt, const PetscInt[]);
+
+PETSC_EXTERN PetscErrorCode ClothSetIntegrator(Cloth, ClothIntegrator);
+PETSC_EXTERN PetscErrorCode ClothGetIntegrator(Cloth, ClothIntegrator *);
+PETSC_EXTERN PetscErrorCode ClothSetTimeStep(Cloth, PetscReal);
+PETSC_EXTERN PetscErrorCode ClothSetSteps(Cloth, PetscInt);
+PETSC_EXTERN PetscErrorCode ClothGetTime(Cloth, PetscReal *, PetscInt *);
+PETSC_EXTERN PetscErrorCode ClothGetStats(Cloth, ClothStats *);
+PETSC_EXTERN PetscErrorCode ClothGetCounts(Cloth, PetscInt *, PetscInt[CLOTH_NUM_FAMILIES]);
+PETSC_EXTERN PetscErrorCode ClothGetKSP(Cloth, KSP *);
+PETSC_EXTERN PetscErrorCode ClothGetMatrix(Cloth, Mat *);
+
+/* Owned positions and velocities (block size 3, partition order) */
+PETSC_EXTERN PetscErrorCode ClothGetPositions(Cloth, Vec *);
+PETSC_EXTERN PetscErrorCode ClothRestorePositions(Cloth, Vec *);
+PETSC_EXTERN PetscErrorCode ClothGetVelocities(Cloth, Vec *);
+PETSC_EXTERN PetscErrorCode ClothRestoreVelocities(Cloth, Vec *);
+/* The same in input particle order, in a new Vec the caller destroys */
+PETSC_EXTERN PetscErrorCode ClothGetNaturalPositions(Cloth, Vec *);
+PETSC_EXTERN PetscErrorCode ClothGetNaturalVelocities(Cloth, Vec *);
+
+#endif

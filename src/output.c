@@ -1,0 +1,365 @@
+/* Output: one HDF5 file, written in parallel through MPI-IO, and an XDMF file beside it that
+   ParaView opens as an animation. Layout (docs/output.md):
+     /            attributes: particles, springs_*, integrator, dt, options, complete, ...
+     /mesh        rest_position, mass, springs, spring_family, quads, pinned (input order)
+     /steps/NNNNNN/position, velocity (input order), attributes time, step
+     /stats       one row per step (compound)
+   The root attribute `complete` is 0 until the run ends well; the file is flushed and the XDMF
+   rewritten (write, then rename) after every output step, so a run that stops early leaves a
+   file that opens, holds every step written so far, and says it is incomplete. */
+#include "clothimpl.h"
+#include <hdf5.h>
+
+#if defined(PETSC_USE_64BIT_INDICES)
+  #define H5T_NATIVE_PETSCINT H5T_NATIVE_LLONG
+#else
+  #define H5T_NATIVE_PETSCINT H5T_NATIVE_INT
+#endif
+
+typedef struct {
+  int    step;
+  double time, kinetic_energy, potential_energy;
+  int    implicit_particles, subregions, ksp_iterations;
+  double ksp_residual;
+  int    ksp_reason;
+  double wall_seconds;
+} StatsRow;
+
+struct _ClothOutput {
+  hid_t     file, stats, stats_type;
+  char      h5[PETSC_MAX_PATH_LEN], xmf[PETSC_MAX_PATH_LEN];
+  PetscInt  nframes, maxframes, *frame_step;
+  PetscReal *frame_time;
+  StatsRow *rows; /* written at the next output step */
+  PetscInt  nrows, maxrows;
+  hsize_t   stats_written;
+};
+
+#define OUTCHECK(call, what) \
+  do { \
+    if ((call) < 0) SETERRQ(PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE, "Output file %s: HDF5 failed to %s (disk full, or not writable?)", cloth->out->h5, what); \
+  } while (0)
+
+static PetscErrorCode WriteAttribute(Cloth cloth, hid_t obj, const char *name, hid_t type, const void *value)
+{
+  hid_t space, attr;
+
+  PetscFunctionBegin;
+  space = H5Screate(H5S_SCALAR);
+  if (H5Aexists(obj, name) > 0) attr = H5Aopen(obj, name, H5P_DEFAULT);
+  else attr = H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(attr, "create an attribute");
+  OUTCHECK(H5Awrite(attr, type, value), "write an attribute");
+  H5Aclose(attr);
+  H5Sclose(space);
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode WriteStringAttribute(Cloth cloth, hid_t obj, const char *name, const char *value)
+{
+  hid_t type = H5Tcopy(H5T_C_S1);
+
+  PetscFunctionBegin;
+  H5Tset_size(type, strlen(value) + 1);
+  PetscCall(WriteAttribute(cloth, obj, name, type, value));
+  H5Tclose(type);
+  PetscFunctionReturn(0);
+}
+
+/* A dataset of rows x cols written whole by rank 0 (data NULL elsewhere) */
+static PetscErrorCode WriteRootDataset(Cloth cloth, hid_t group, const char *name, hid_t type, hsize_t rows, hsize_t cols, const void *data)
+{
+  hsize_t     dims[2] = {rows, cols};
+  hid_t       space   = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), dset;
+  PetscMPIInt rank;
+
+  PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  dset = H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(dset, "create a dataset");
+  if (!rank && rows) OUTCHECK(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write the mesh");
+  H5Dclose(dset);
+  H5Sclose(space);
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode WriteMesh(Cloth cloth)
+{
+  const ClothMesh *mesh = &cloth->mesh;
+  PetscMPIInt      rank;
+  PetscInt        *pinned = NULL, *family = NULL, ns = cloth->counts[0] + cloth->counts[1] + cloth->counts[2];
+  hid_t            group;
+
+  PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  if (!rank) {
+    PetscCall(PetscMalloc2(cloth->npinned_global, &pinned, ns, &family));
+    for (PetscInt p = 0, k = 0; p < mesh->np; p++)
+      if (mesh->pinned[p]) pinned[k++] = p;
+    for (PetscInt s = 0; s < ns; s++) family[s] = mesh->family[s];
+  }
+  group = H5Gcreate2(cloth->out->file, "mesh", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(group, "create /mesh");
+  PetscCall(WriteRootDataset(cloth, group, "rest_position", H5T_NATIVE_DOUBLE, cloth->np_global, 3, rank ? NULL : mesh->X));
+  PetscCall(WriteRootDataset(cloth, group, "mass", H5T_NATIVE_DOUBLE, cloth->np_global, 1, rank ? NULL : mesh->mass));
+  PetscCall(WriteRootDataset(cloth, group, "springs", H5T_NATIVE_PETSCINT, ns, 2, rank ? NULL : mesh->ends));
+  PetscCall(WriteRootDataset(cloth, group, "spring_family", H5T_NATIVE_PETSCINT, ns, 1, family));
+  PetscCall(WriteRootDataset(cloth, group, "quads", H5T_NATIVE_PETSCINT, cloth->nquads_global, 4, rank ? NULL : mesh->quads));
+  PetscCall(WriteRootDataset(cloth, group, "pinned", H5T_NATIVE_PETSCINT, cloth->npinned_global, 1, pinned));
+  {
+    const char *names = "0 structural, 1 shear, 2 bending";
+    PetscCall(WriteStringAttribute(cloth, group, "spring_families", names));
+  }
+  H5Gclose(group);
+  PetscCall(PetscFree2(pinned, family));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothOutputOpen(Cloth cloth)
+{
+  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
+  hid_t       fapl, space, dcpl, group;
+  hsize_t     dims = 0, maxdims = H5S_UNLIMITED, chunk = 256;
+  char       *options, *dot;
+  PetscMPIInt size;
+  int         zero = 0, value;
+  double      dt = cloth->dt, threshold = cloth->threshold;
+
+  PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(CLOTH_Output, cloth, 0, 0, 0));
+  PetscCall(PetscNew(&cloth->out));
+  PetscCall(PetscStrncpy(cloth->out->h5, cloth->output, sizeof(cloth->out->h5)));
+  PetscCall(PetscStrncpy(cloth->out->xmf, cloth->output, sizeof(cloth->out->xmf)));
+  PetscCall(PetscStrrchr(cloth->out->xmf, '/', &dot));
+  dot = strrchr(dot, '.');
+  if (dot) *dot = 0;
+  PetscCall(PetscStrlcat(cloth->out->xmf, ".xmf", sizeof(cloth->out->xmf)));
+  H5Eset_auto2(H5E_DEFAULT, NULL, NULL); /* our own messages name the file */
+  fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_mpio(fapl, comm, MPI_INFO_NULL);
+  cloth->out->file = H5Fcreate(cloth->out->h5, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  PetscCheck(cloth->out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s: cannot create the file (does its directory exist, is it writable?)", cloth->out->h5);
+
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "complete", H5T_NATIVE_INT, &zero));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "particles", H5T_NATIVE_PETSCINT, &cloth->np_global));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "springs_structural", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_STRUCTURAL]));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "springs_shear", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_SHEAR]));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "springs_bending", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_BENDING]));
+  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "integrator", ClothIntegrators[cloth->integrator]));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "dt", H5T_NATIVE_DOUBLE, &dt));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "hybrid_threshold", H5T_NATIVE_DOUBLE, &threshold));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "steps", H5T_NATIVE_PETSCINT, &cloth->steps));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "output_every", H5T_NATIVE_PETSCINT, &cloth->output_every));
+  value = size;
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "ranks", H5T_NATIVE_INT, &value));
+  PetscCall(PetscOptionsGetAll(NULL, &options));
+  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "options", options));
+  PetscCall(PetscFree(options));
+  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "format", "hycloth 1"));
+  PetscCall(WriteMesh(cloth));
+
+  group = H5Gcreate2(cloth->out->file, "steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(group, "create /steps");
+  H5Gclose(group);
+
+  /* /stats: an extendible table of compound rows */
+  cloth->out->stats_type = H5Tcreate(H5T_COMPOUND, sizeof(StatsRow));
+#define STATS_FIELD(name, type) H5Tinsert(cloth->out->stats_type, #name, HOFFSET(StatsRow, name), type)
+  STATS_FIELD(step, H5T_NATIVE_INT);
+  STATS_FIELD(time, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(kinetic_energy, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(potential_energy, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(implicit_particles, H5T_NATIVE_INT);
+  STATS_FIELD(subregions, H5T_NATIVE_INT);
+  STATS_FIELD(ksp_iterations, H5T_NATIVE_INT);
+  STATS_FIELD(ksp_residual, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(ksp_reason, H5T_NATIVE_INT);
+  STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
+#undef STATS_FIELD
+  space = H5Screate_simple(1, &dims, &maxdims);
+  dcpl  = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_chunk(dcpl, 1, &chunk);
+  cloth->out->stats = H5Dcreate2(cloth->out->file, "stats", cloth->out->stats_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  OUTCHECK(cloth->out->stats, "create /stats");
+  H5Pclose(dcpl);
+  H5Sclose(space);
+  PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
+  /* the initial state is frame 0 */
+  PetscCall(ClothOutputStep(cloth));
+  PetscFunctionReturn(0);
+}
+
+/* Keep this step's stats row; rows reach the file at the next output step */
+PetscErrorCode ClothOutputStats(Cloth cloth)
+{
+  struct _ClothOutput *out = cloth->out;
+  const ClothStats    *s   = &cloth->stats;
+  StatsRow            *row;
+
+  PetscFunctionBegin;
+  if (out->nrows == out->maxrows) {
+    out->maxrows = PetscMax(64, 2 * out->maxrows);
+    PetscCall(PetscRealloc(out->maxrows * sizeof(StatsRow), &out->rows));
+  }
+  row                     = &out->rows[out->nrows++];
+  row->step               = (int)s->step;
+  row->time               = s->time;
+  row->kinetic_energy     = s->kinetic_energy;
+  row->potential_energy   = s->potential_energy;
+  row->implicit_particles = (int)s->implicit_particles;
+  row->subregions         = (int)s->subregions;
+  row->ksp_iterations     = (int)s->ksp_iterations;
+  row->ksp_residual       = s->ksp_residual;
+  row->ksp_reason         = (int)s->ksp_reason;
+  row->wall_seconds       = s->wall_seconds;
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode FlushStats(Cloth cloth)
+{
+  struct _ClothOutput *out = cloth->out;
+  hsize_t              start = out->stats_written, count = out->nrows, total = start + count;
+  hid_t                fspace, mspace;
+  PetscMPIInt          rank;
+
+  PetscFunctionBegin;
+  if (!count) PetscFunctionReturn(0);
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  OUTCHECK(H5Dset_extent(out->stats, &total), "extend /stats");
+  if (!rank) {
+    fspace = H5Dget_space(out->stats);
+    H5Sselect_hyperslab(fspace, H5S_SELECT_SET, &start, NULL, &count, NULL);
+    mspace = H5Screate_simple(1, &count, NULL);
+    OUTCHECK(H5Dwrite(out->stats, out->stats_type, mspace, fspace, H5P_DEFAULT, out->rows), "write /stats");
+    H5Sclose(mspace);
+    H5Sclose(fspace);
+  }
+  out->stats_written = total;
+  out->nrows         = 0;
+  PetscFunctionReturn(0);
+}
+
+/* One block vector in input order into group/name, each rank writing its own rows */
+static PetscErrorCode WriteNatural(Cloth cloth, hid_t group, const char *name, Vec v)
+{
+  const PetscScalar *a;
+  PetscInt           lo, hi;
+  hsize_t            dims[2] = {(hsize_t)cloth->np_global, 3}, start[2], count[2];
+  hid_t              fspace, mspace, dset, dxpl;
+
+  PetscFunctionBegin;
+  PetscCall(VecScatterBegin(cloth->to_natural, v, cloth->natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(cloth->to_natural, v, cloth->natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGetOwnershipRange(cloth->natural, &lo, &hi));
+  start[0] = lo / 3;
+  start[1] = 0;
+  count[0] = (hi - lo) / 3;
+  count[1] = 3;
+  fspace   = H5Screate_simple(2, dims, NULL);
+  dset     = H5Dcreate2(group, name, H5T_NATIVE_DOUBLE, fspace, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(dset, "create a step dataset");
+  H5Sselect_hyperslab(fspace, H5S_SELECT_SET, start, NULL, count, NULL);
+  mspace = H5Screate_simple(2, count, NULL);
+  dxpl   = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE);
+  PetscCall(VecGetArrayRead(cloth->natural, &a));
+  OUTCHECK(H5Dwrite(dset, H5T_NATIVE_DOUBLE, mspace, fspace, dxpl, a), "write a step");
+  PetscCall(VecRestoreArrayRead(cloth->natural, &a));
+  H5Pclose(dxpl);
+  H5Sclose(mspace);
+  H5Sclose(fspace);
+  H5Dclose(dset);
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode WriteXDMF(Cloth cloth)
+{
+  struct _ClothOutput *out = cloth->out;
+  char                 tmp[PETSC_MAX_PATH_LEN + 8], *base;
+  FILE                *fp;
+  PetscMPIInt          rank;
+  PetscInt             np = cloth->np_global, nq = cloth->nquads_global;
+
+  PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  if (rank) PetscFunctionReturn(0);
+  PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", out->xmf));
+  PetscCall(PetscStrrchr(out->h5, '/', &base)); /* the XDMF file sits beside the HDF5 file */
+  fp = fopen(tmp, "w");
+  PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write the XDMF file %s", tmp);
+  fprintf(fp, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
+  fprintf(fp, "  <Grid Name=\"cloth\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+  for (PetscInt k = 0; k < out->nframes; k++) {
+    const PetscInt s = out->frame_step[k];
+
+    fprintf(fp, "   <Grid Name=\"step%06d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", (int)s, (double)out->frame_time[k]);
+    fprintf(fp, "    <Topology TopologyType=\"Quadrilateral\" NumberOfElements=\"%d\">\n", (int)nq);
+    fprintf(fp, "     <DataItem Dimensions=\"%d 4\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/quads</DataItem>\n    </Topology>\n", (int)nq, (int)sizeof(PetscInt), base);
+    fprintf(fp, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n", (int)np, base, (int)s);
+    fprintf(fp, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+    fprintf(fp, "    <Attribute Name=\"mass\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/mesh/mass</DataItem>\n    </Attribute>\n   </Grid>\n", (int)np, base);
+  }
+  fprintf(fp, "  </Grid>\n </Domain>\n</Xdmf>\n");
+  PetscCheck(!fclose(fp), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot write the XDMF file %s (disk full?)", tmp);
+  PetscCheck(!rename(tmp, out->xmf), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot rename %s to %s", tmp, out->xmf);
+  PetscFunctionReturn(0);
+}
+
+/* Positions and velocities of the current step, the stats so far, then flush */
+PetscErrorCode ClothOutputStep(Cloth cloth)
+{
+  struct _ClothOutput *out = cloth->out;
+  char                 name[32];
+  hid_t                group;
+  double               t = cloth->time;
+
+  PetscFunctionBegin;
+  if (out->nframes && out->frame_step[out->nframes - 1] == cloth->step) PetscFunctionReturn(0);
+  PetscCall(PetscLogEventBegin(CLOTH_Output, cloth, 0, 0, 0));
+  PetscCall(PetscSNPrintf(name, sizeof(name), "/steps/%06d", (int)cloth->step));
+  group = H5Gcreate2(out->file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(group, "create a step group");
+  PetscCall(WriteAttribute(cloth, group, "time", H5T_NATIVE_DOUBLE, &t));
+  PetscCall(WriteAttribute(cloth, group, "step", H5T_NATIVE_PETSCINT, &cloth->step));
+  PetscCall(WriteNatural(cloth, group, "position", cloth->X));
+  PetscCall(WriteNatural(cloth, group, "velocity", cloth->V));
+  H5Gclose(group);
+  PetscCall(FlushStats(cloth));
+  OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");
+  if (out->nframes == out->maxframes) {
+    out->maxframes = PetscMax(64, 2 * out->maxframes);
+    PetscCall(PetscRealloc(out->maxframes * sizeof(PetscInt), &out->frame_step));
+    PetscCall(PetscRealloc(out->maxframes * sizeof(PetscReal), &out->frame_time));
+  }
+  out->frame_step[out->nframes] = cloth->step;
+  out->frame_time[out->nframes] = cloth->time;
+  out->nframes++;
+  PetscCall(WriteXDMF(cloth));
+  PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+/* Close the file; mark it complete only when the run ended well */
+PetscErrorCode ClothOutputClose(Cloth cloth, PetscBool complete)
+{
+  struct _ClothOutput *out = cloth->out;
+  int                  one = 1;
+
+  PetscFunctionBegin;
+  if (!out) PetscFunctionReturn(0);
+  if (complete) {
+    PetscCall(FlushStats(cloth));
+    PetscCall(WriteAttribute(cloth, out->file, "complete", H5T_NATIVE_INT, &one));
+  }
+  H5Dclose(out->stats);
+  H5Tclose(out->stats_type);
+  OUTCHECK(H5Fclose(out->file), "close the file");
+  if (complete) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Wrote %s and %s (%" PetscInt_FMT " frames)\n", out->h5, out->xmf, out->nframes));
+  PetscCall(PetscFree(out->rows));
+  PetscCall(PetscFree(out->frame_step));
+  PetscCall(PetscFree(out->frame_time));
+  PetscCall(PetscFree(cloth->out));
+  PetscFunctionReturn(0);
+}

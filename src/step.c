@@ -1,0 +1,47 @@
+/* The one semi-implicit Euler step shared by `explicit`, `implicit` and `hybrid`: they differ only
+   in which springs the criterion sends into the matrix. With no implicit spring it is exactly
+   symplectic Euler, v' = v + h f/m, x' = x + h v'. */
+#include "clothimpl.h"
+
+PetscErrorCode ClothStepEuler(Cloth cloth)
+{
+  const PetscReal    h = cloth->dt;
+  PetscScalar       *dv, *x, *v;
+  const PetscScalar *f;
+  PetscInt           nimpl;
+
+  PetscFunctionBegin;
+  PetscCall(ClothComputeForces(cloth, cloth->X, cloth->V, cloth->F));
+  if (cloth->integrator != CLOTH_EXPLICIT) PetscCall(ClothEvaluateCriterion(cloth));
+  else cloth->nimplicit_local = 0;
+
+  /* the explicit update for every particle: final for explicit ones, the initial guess for the rest */
+  PetscCall(VecGetArrayRead(cloth->F, &f));
+  PetscCall(VecGetArray(cloth->Kv, &dv));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    for (PetscInt c = 0; c < 3; c++) dv[3 * l + c] = cloth->pinned[l] ? 0 : h * f[3 * l + c] / cloth->mass[l];
+  PetscCall(VecRestoreArray(cloth->Kv, &dv));
+  PetscCall(VecRestoreArrayRead(cloth->F, &f));
+
+  PetscCallMPI(MPIU_Allreduce(&cloth->nimplicit_local, &nimpl, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  cloth->stats.implicit_particles = nimpl;
+  if (nimpl) {
+    PetscCall(ClothSystemSolve(cloth, cloth->Kv));
+    PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions));
+  }
+
+  PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));
+  PetscCall(VecGetArray(cloth->X, &x));
+  PetscCall(VecGetArray(cloth->V, &v));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    if (cloth->pinned[l]) continue;
+    for (PetscInt c = 0; c < 3; c++) {
+      v[3 * l + c] += dv[3 * l + c];
+      x[3 * l + c] += h * v[3 * l + c];
+    }
+  }
+  PetscCall(VecRestoreArray(cloth->V, &v));
+  PetscCall(VecRestoreArray(cloth->X, &x));
+  PetscCall(VecRestoreArrayRead(cloth->Kv, (const PetscScalar **)&dv));
+  PetscFunctionReturn(0);
+}

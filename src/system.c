@@ -1,0 +1,211 @@
+/* The implicit system of the semi-implicit step (METHOD.md eq. 5), over the implicit particles only:
+     (M - h^2 df/dx - h df/dv) dv = h f + h^2 (df/dx) v
+   with only the implicit springs in df/dx and df/dv. Rows are 3x3 blocks, one per implicit
+   particle, numbered contiguously per rank (ClothEvaluateCriterion). Explicit particles never
+   reach the KSP: their update dv = h f/m is exact for their diagonal rows. The matrix is rebuilt,
+   with exact preallocation, only when the set of implicit springs changes. */
+#include "clothimpl.h"
+
+/* KSPConvergedDefault under another name: Richardson+SOR takes a shortcut that runs -ksp_max_it
+   sweeps and ignores -ksp_rtol whenever the convergence test is the default one (DESIGN.md) */
+static PetscErrorCode ConvergedTolerance(KSP ksp, PetscInt it, PetscReal rnorm, KSPConvergedReason *reason, void *ctx)
+{
+  PetscFunctionBegin;
+  PetscCall(KSPConvergedDefault(ksp, it, rnorm, reason, ctx));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
+{
+  PC          pc;
+  KSPNormType norm;
+  void       *ctx;
+
+  PetscFunctionBegin;
+  PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->ksp));
+  PetscCall(KSPGetPC(cloth->ksp, &pc));
+  if (cloth->integrator == CLOTH_HYBRID) {
+    /* the paper: SOR sweeps from the explicit guess; the norm is computed so that -ksp_rtol
+       holds and the iteration count is real (-ksp_norm_type none gives fixed sweeps) */
+    PetscCall(KSPSetType(cloth->ksp, KSPRICHARDSON));
+    PetscCall(KSPSetNormType(cloth->ksp, KSP_NORM_UNPRECONDITIONED));
+    PetscCall(PCSetType(pc, PCSOR));
+    PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_FORWARD_SWEEP));
+    PetscCall(KSPSetTolerances(cloth->ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 500));
+  } else {
+    PetscCall(KSPSetType(cloth->ksp, KSPCG));
+    PetscCall(PCSetType(pc, PCJACOBI));
+    PetscCall(KSPSetTolerances(cloth->ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
+  }
+  PetscCall(KSPSetInitialGuessNonzero(cloth->ksp, cloth->explicit_guess));
+  PetscCall(KSPSetFromOptions(cloth->ksp));
+  /* a norm is computed: honour the tolerance; -ksp_norm_type none keeps fixed sweeps */
+  PetscCall(KSPGetNormType(cloth->ksp, &norm));
+  if (norm != KSP_NORM_NONE) {
+    PetscCall(KSPConvergedDefaultCreate(&ctx));
+    PetscCall(KSPSetConvergenceTest(cloth->ksp, ConvergedTolerance, ctx, KSPConvergedDefaultDestroy));
+  }
+  PetscFunctionReturn(0);
+}
+
+/* A new matrix for this step's implicit springs, preallocated exactly from them */
+static PetscErrorCode CreateMatrix(Cloth cloth)
+{
+  const PetscInt nl = cloth->nlocal, n = cloth->nimplicit_local;
+  PetscInt      *dnnz, *onnz, rstart;
+  PetscBool      inode_set, sbaij;
+
+  PetscFunctionBegin;
+  PetscCall(MatDestroy(&cloth->A));
+  PetscCall(VecDestroy(&cloth->b));
+  PetscCall(VecDestroy(&cloth->dv));
+  PetscCall(VecDestroy(&cloth->r));
+  PetscCall(PetscCalloc2(n, &dnnz, n, &onnz));
+  PetscCallMPI(MPI_Scan(&n, &rstart, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  rstart -= n;
+  for (PetscInt l = 0; l < nl; l++)
+    if (cloth->row[l] >= 0) dnnz[cloth->row[l] - rstart] = 1;
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+
+    if (!cloth->springs.implicit[s] || cloth->row[a] < 0 || cloth->row[b] < 0) continue;
+    if (a < nl) {
+      if (b < nl) dnnz[cloth->row[a] - rstart]++;
+      else onnz[cloth->row[a] - rstart]++;
+    }
+    if (b < nl) {
+      if (a < nl) dnnz[cloth->row[b] - rstart]++;
+      else onnz[cloth->row[b] - rstart]++;
+    }
+  }
+  PetscCall(MatCreate(PetscObjectComm((PetscObject)cloth), &cloth->A));
+  PetscCall(MatSetSizes(cloth->A, 3 * n, 3 * n, PETSC_DETERMINE, PETSC_DETERMINE));
+  PetscCall(MatSetBlockSize(cloth->A, 3));
+  PetscCall(MatSetType(cloth->A, MATAIJ));
+  PetscCall(MatSetFromOptions(cloth->A));
+  /* inode AIJ MatMult is much slower on these 3x3 blocks (DESIGN.md); -mat_no_inode false restores it */
+  PetscCall(PetscOptionsHasName(NULL, NULL, "-mat_no_inode", &inode_set));
+  if (!inode_set) PetscCall(MatSetOption(cloth->A, MAT_USE_INODES, PETSC_FALSE));
+  PetscCall(MatXAIJSetPreallocation(cloth->A, 3, dnnz, onnz, NULL, NULL));
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->A, &sbaij, MATSEQSBAIJ, MATMPISBAIJ, ""));
+  if (sbaij) PetscCall(MatSetOption(cloth->A, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE)); /* it keeps the upper half */
+  PetscCall(MatSetOption(cloth->A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  PetscCall(MatSetOption(cloth->A, MAT_SYMMETRIC, PETSC_TRUE));
+  PetscCall(MatCreateVecs(cloth->A, &cloth->dv, &cloth->b));
+  PetscCall(VecDuplicate(cloth->b, &cloth->r));
+  PetscCall(KSPReset(cloth->ksp)); /* the size changes; type and options stay */
+  PetscCall(KSPSetOperators(cloth->ksp, cloth->A, cloth->A));
+  PetscCall(PetscFree2(dnnz, onnz));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
+{
+  const PetscInt     nl = cloth->nlocal;
+  const PetscReal    h  = cloth->dt;
+  Vec                Xl, Vl;
+  const PetscScalar *x, *v;
+  PetscScalar       *b;
+  PetscInt           rstart;
+
+  PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(CLOTH_Assembly, cloth, 0, 0, 0));
+  if (cloth->pattern_changed) PetscCall(CreateMatrix(cloth));
+  else PetscCall(MatZeroEntries(cloth->A));
+  PetscCall(VecGetOwnershipRange(cloth->b, &rstart, NULL));
+  rstart /= 3;
+  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
+  PetscCall(VecGhostGetLocalForm(cloth->V, &Vl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  PetscCall(VecGetArrayRead(Vl, &v));
+  PetscCall(VecGetArray(cloth->b, &b));
+  for (PetscInt l = 0; l < nl; l++) {
+    const PetscInt  r      = cloth->row[l];
+    const PetscReal m      = cloth->mass[l];
+    const PetscReal M[9]   = {m, 0, 0, 0, m, 0, 0, 0, m};
+
+    if (r < 0) continue;
+    PetscCall(MatSetValuesBlocked(cloth->A, 1, &r, 1, &r, M, ADD_VALUES));
+    for (PetscInt c = 0; c < 3; c++) b[3 * (r - rstart) + c] = h * f[3 * l + c];
+  }
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt a = cloth->springs.ends[2 * s], bb = cloth->springs.ends[2 * s + 1];
+    PetscReal      fa[3], Jx[9], Jv[9], diag[9], off[9], dvel[3];
+
+    if (!cloth->springs.implicit[s]) continue;
+    ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]], fa, Jx, Jv);
+    for (PetscInt i = 0; i < 9; i++) {
+      off[i]  = h * h * Jx[i] + h * Jv[i];
+      diag[i] = -off[i];
+    }
+    for (PetscInt c = 0; c < 3; c++) dvel[c] = v[3 * a + c] - v[3 * bb + c];
+    /* the same blocks serve both ends: df_b/dx_b = df_a/dx_a, df_b/dx_a = -df_a/dx_a */
+    for (PetscInt e = 0; e < 2; e++) {
+      const PetscInt  p = e ? bb : a, q = e ? a : bb;
+      const PetscInt  rp = cloth->row[p], rq = cloth->row[q];
+      const PetscReal sign = e ? -1 : 1;
+
+      if (p >= nl || rp < 0) continue;
+      PetscCall(MatSetValuesBlocked(cloth->A, 1, &rp, 1, &rp, diag, ADD_VALUES));
+      if (rq >= 0) PetscCall(MatSetValuesBlocked(cloth->A, 1, &rp, 1, &rq, off, ADD_VALUES));
+      for (PetscInt i = 0; i < 3; i++) b[3 * (rp - rstart) + i] += sign * h * h * (Jx[3 * i] * dvel[0] + Jx[3 * i + 1] * dvel[1] + Jx[3 * i + 2] * dvel[2]);
+    }
+  }
+  PetscCall(VecRestoreArray(cloth->b, &b));
+  PetscCall(VecRestoreArrayRead(Vl, &v));
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(cloth->V, &Vl));
+  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  PetscCall(MatAssemblyBegin(cloth->A, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(cloth->A, MAT_FINAL_ASSEMBLY));
+  PetscCall(PetscLogEventEnd(CLOTH_Assembly, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+/* Solve for the implicit particles' dv. DV holds, on owned particles, the explicit update h f/m
+   on entry (the paper's initial guess) and the solution on the implicit rows on exit. */
+PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
+{
+  const PetscScalar *f, *sol;
+  PetscScalar       *dvel, *guess;
+  PetscInt           rstart;
+  PetscReal          bnorm, rnorm;
+  KSPConvergedReason reason;
+
+  PetscFunctionBegin;
+  PetscCall(VecGetArrayRead(cloth->F, &f));
+  PetscCall(Assemble(cloth, f));
+  PetscCall(VecRestoreArrayRead(cloth->F, &f));
+  PetscCall(VecGetOwnershipRange(cloth->dv, &rstart, NULL));
+  rstart /= 3;
+  PetscCall(VecGetArray(DV, &dvel));
+  PetscCall(VecGetArray(cloth->dv, &guess));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    if (cloth->row[l] >= 0)
+      for (PetscInt c = 0; c < 3; c++) guess[3 * (cloth->row[l] - rstart) + c] = dvel[3 * l + c];
+  PetscCall(VecRestoreArray(cloth->dv, &guess));
+
+  PetscCall(PetscLogEventBegin(CLOTH_Solve, cloth, 0, 0, 0));
+  PetscCall(KSPSolve(cloth->ksp, cloth->b, cloth->dv));
+  PetscCall(KSPGetIterationNumber(cloth->ksp, &cloth->stats.ksp_iterations));
+  PetscCall(KSPGetConvergedReason(cloth->ksp, &reason));
+  /* the true residual, whatever norm the KSP used (none, for fixed SOR sweeps) */
+  PetscCall(MatMult(cloth->A, cloth->dv, cloth->r));
+  PetscCall(VecAYPX(cloth->r, -1.0, cloth->b));
+  PetscCall(VecNorm(cloth->r, NORM_2, &rnorm));
+  PetscCall(VecNorm(cloth->b, NORM_2, &bnorm));
+  PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
+  cloth->stats.ksp_reason   = reason;
+  cloth->stats.ksp_residual = bnorm > 0 ? rnorm / bnorm : rnorm;
+  if (reason < 0) {
+    PetscCheck(!cloth->ksp_fail_error, PetscObjectComm((PetscObject)cloth), PETSC_ERR_NOT_CONVERGED, "Step %" PetscInt_FMT " (t = %g): the linear solve failed, %s after %" PetscInt_FMT " iterations, relative residual %g. Raise -ksp_max_it, change -ksp_type/-pc_type, lower -hc_dt, or pass -hc_ksp_fail warn to go on", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[reason], cloth->stats.ksp_iterations, (double)cloth->stats.ksp_residual);
+    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: step %" PetscInt_FMT " (t = %g): linear solve %s after %" PetscInt_FMT " iterations, relative residual %g; going on (-hc_ksp_fail warn)\n", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[reason], cloth->stats.ksp_iterations, (double)cloth->stats.ksp_residual));
+  }
+  PetscCall(VecGetArrayRead(cloth->dv, &sol));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    if (cloth->row[l] >= 0)
+      for (PetscInt c = 0; c < 3; c++) dvel[3 * l + c] = sol[3 * (cloth->row[l] - rstart) + c];
+  PetscCall(VecRestoreArrayRead(cloth->dv, &sol));
+  PetscCall(VecRestoreArray(DV, &dvel));
+  PetscFunctionReturn(0);
+}
