@@ -83,10 +83,10 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatSetBlockSize(cloth->A, 3));
   PetscCall(MatSetType(cloth->A, MATAIJ));
   PetscCall(MatSetFromOptions(cloth->A));
+  PetscCall(MatXAIJSetPreallocation(cloth->A, 3, dnnz, onnz, NULL, NULL));
   /* inode AIJ MatMult is much slower on these 3x3 blocks (DESIGN.md); -mat_no_inode false restores it */
   PetscCall(PetscOptionsHasName(NULL, NULL, "-mat_no_inode", &inode_set));
   if (!inode_set) PetscCall(MatSetOption(cloth->A, MAT_USE_INODES, PETSC_FALSE));
-  PetscCall(MatXAIJSetPreallocation(cloth->A, 3, dnnz, onnz, NULL, NULL));
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->A, &sbaij, MATSEQSBAIJ, MATMPISBAIJ, ""));
   if (sbaij) PetscCall(MatSetOption(cloth->A, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE)); /* it keeps the upper half */
   PetscCall(MatSetOption(cloth->A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
