@@ -188,7 +188,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(VecDuplicate(cloth->X, &cloth->Vs));
   PetscCall(VecDuplicate(cloth->F, &cloth->Kx));
   PetscCall(VecDuplicate(cloth->F, &cloth->Kv));
-  PetscCall(PetscMalloc4(CLOTH_NUM_FAMILIES * (cloth->nlocal + cloth->nghost), &cloth->pass, cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev));
+  PetscCall(PetscMalloc3(cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev));
   for (PetscInt s = 0; s < cloth->springs.n; s++) cloth->implicit_prev[s] = PETSC_FALSE;
   if (cloth->integrator == CLOTH_IMPLICIT || cloth->integrator == CLOTH_HYBRID) PetscCall(ClothSystemCreateKSP(cloth));
   /* rank 0 keeps the whole mesh for the output file */
@@ -361,7 +361,9 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(PetscFree(c->ghosts));
   PetscCall(PetscFree3(c->input_of_global, c->mass, c->pinned));
   PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));
-  PetscCall(PetscFree4(c->pass, c->kappa, c->row, c->implicit_prev));
+  PetscCall(PetscFree3(c->kappa, c->row, c->implicit_prev));
+  PetscCall(PetscFree(c->blk_ptr));
+  PetscCall(PetscFree3(c->blk_col, c->slot, c->blk_val));
   PetscCall(PetscFree(c->pin_indices));
   PetscCall(VecDestroy(&c->X));
   PetscCall(VecDestroy(&c->V));

@@ -86,7 +86,6 @@ struct _p_Cloth {
   VecScatter to_natural;
 
   /* the criterion and the implicit system */
-  PetscBool *pass;     /* owned + ghosts, CLOTH_NUM_FAMILIES flags each */
   PetscReal *kappa;    /* owned: the largest kappa over families */
   PetscInt  *row;      /* owned + ghosts: global row block of the implicit system, -1 if none */
   PetscInt   nimplicit_local;
@@ -94,6 +93,9 @@ struct _p_Cloth {
   Vec        b, dv, r;
   KSP        ksp;
   PetscBool  pattern_changed;
+  /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
+  PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
+  PetscScalar *blk_val;
   PetscBool *implicit_prev; /* verdict of the step the matrix was built for */
 
   /* effects built from the scene */

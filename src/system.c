@@ -48,11 +48,12 @@ PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-/* A new matrix for this step's implicit springs, preallocated exactly from them */
+/* A new matrix for this step's implicit springs, preallocated exactly from them, and the block
+   rows each spring adds into */
 static PetscErrorCode CreateMatrix(Cloth cloth)
 {
   const PetscInt nl = cloth->nlocal, n = cloth->nimplicit_local;
-  PetscInt      *dnnz, *onnz, rstart;
+  PetscInt      *dnnz, *onnz, *fill, rstart, nblk;
   PetscBool      inode_set, sbaij;
 
   PetscFunctionBegin;
@@ -60,7 +61,9 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(VecDestroy(&cloth->b));
   PetscCall(VecDestroy(&cloth->dv));
   PetscCall(VecDestroy(&cloth->r));
-  PetscCall(PetscCalloc2(n, &dnnz, n, &onnz));
+  PetscCall(PetscFree(cloth->blk_ptr));
+  PetscCall(PetscFree3(cloth->blk_col, cloth->slot, cloth->blk_val));
+  PetscCall(PetscCalloc3(n, &dnnz, n, &onnz, n, &fill));
   PetscCallMPI(MPI_Scan(&n, &rstart, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   rstart -= n;
   for (PetscInt l = 0; l < nl; l++)
@@ -78,6 +81,34 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
       else onnz[cloth->row[b] - rstart]++;
     }
   }
+
+  /* block rows: the diagonal block first, then one block per implicit spring at the particle */
+  PetscCall(PetscMalloc1(n + 1, &cloth->blk_ptr));
+  cloth->blk_ptr[0] = 0;
+  for (PetscInt k = 0; k < n; k++) cloth->blk_ptr[k + 1] = cloth->blk_ptr[k] + dnnz[k] + onnz[k];
+  nblk = cloth->blk_ptr[n];
+  PetscCall(PetscMalloc3(nblk, &cloth->blk_col, 4 * cloth->springs.n, &cloth->slot, 9 * nblk, &cloth->blk_val));
+  for (PetscInt l = 0; l < nl; l++) {
+    const PetscInt r = cloth->row[l];
+
+    if (r < 0) continue;
+    cloth->blk_col[cloth->blk_ptr[r - rstart]] = r;
+    fill[r - rstart]                           = 1;
+  }
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    for (PetscInt e = 0; e < 2; e++) {
+      const PetscInt p = cloth->springs.ends[2 * s + e], q = cloth->springs.ends[2 * s + 1 - e];
+      const PetscInt rp = cloth->row[p], rq = cloth->row[q];
+
+      cloth->slot[4 * s + 2 * e] = cloth->slot[4 * s + 2 * e + 1] = -1;
+      if (!cloth->springs.implicit[s] || p >= nl || rp < 0) continue;
+      cloth->slot[4 * s + 2 * e] = cloth->blk_ptr[rp - rstart];
+      if (rq < 0) continue;
+      cloth->slot[4 * s + 2 * e + 1]                                    = cloth->blk_ptr[rp - rstart] + fill[rp - rstart];
+      cloth->blk_col[cloth->blk_ptr[rp - rstart] + fill[rp - rstart]++] = rq;
+    }
+  }
+
   PetscCall(MatCreate(PetscObjectComm((PetscObject)cloth), &cloth->A));
   PetscCall(MatSetSizes(cloth->A, 3 * n, 3 * n, PETSC_DETERMINE, PETSC_DETERMINE));
   PetscCall(MatSetBlockSize(cloth->A, 3));
@@ -90,12 +121,14 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->A, &sbaij, MATSEQSBAIJ, MATMPISBAIJ, ""));
   if (sbaij) PetscCall(MatSetOption(cloth->A, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE)); /* it keeps the upper half */
   PetscCall(MatSetOption(cloth->A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  /* every block is symmetric, so column-oriented input lets each block be 9 contiguous values */
+  PetscCall(MatSetOption(cloth->A, MAT_ROW_ORIENTED, PETSC_FALSE));
   PetscCall(MatSetOption(cloth->A, MAT_SYMMETRIC, PETSC_TRUE));
   PetscCall(MatCreateVecs(cloth->A, &cloth->dv, &cloth->b));
   PetscCall(VecDuplicate(cloth->b, &cloth->r));
   PetscCall(KSPReset(cloth->ksp)); /* the size changes; type and options stay */
   PetscCall(KSPSetOperators(cloth->ksp, cloth->A, cloth->A));
-  PetscCall(PetscFree2(dnnz, onnz));
+  PetscCall(PetscFree3(dnnz, onnz, fill));
   PetscFunctionReturn(0);
 }
 
@@ -105,13 +138,15 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   const PetscReal    h  = cloth->dt;
   Vec                Xl, Vl;
   const PetscScalar *x, *v;
-  PetscScalar       *b;
-  PetscInt           rstart;
+  PetscScalar       *b, *val;
+  PetscInt           rstart, n;
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(CLOTH_Assembly, cloth, 0, 0, 0));
   if (cloth->pattern_changed) PetscCall(CreateMatrix(cloth));
-  else PetscCall(MatZeroEntries(cloth->A));
+  n   = cloth->nimplicit_local;
+  val = cloth->blk_val;
+  PetscCall(PetscArrayzero(val, 9 * cloth->blk_ptr[n]));
   PetscCall(VecGetOwnershipRange(cloth->b, &rstart, NULL));
   rstart /= 3;
   PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
@@ -120,35 +155,32 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscCall(VecGetArrayRead(Vl, &v));
   PetscCall(VecGetArray(cloth->b, &b));
   for (PetscInt l = 0; l < nl; l++) {
-    const PetscInt  r      = cloth->row[l];
-    const PetscReal m      = cloth->mass[l];
-    const PetscReal M[9]   = {m, 0, 0, 0, m, 0, 0, 0, m};
+    const PetscInt r = cloth->row[l] - rstart;
 
-    if (r < 0) continue;
-    PetscCall(MatSetValuesBlocked(cloth->A, 1, &r, 1, &r, M, ADD_VALUES));
-    for (PetscInt c = 0; c < 3; c++) b[3 * (r - rstart) + c] = h * f[3 * l + c];
+    if (cloth->row[l] < 0) continue;
+    for (PetscInt c = 0; c < 3; c++) {
+      val[9 * cloth->blk_ptr[r] + 4 * c] = cloth->mass[l];
+      b[3 * r + c]                       = h * f[3 * l + c];
+    }
   }
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], bb = cloth->springs.ends[2 * s + 1];
-    PetscReal      fa[3], Jx[9], Jv[9], diag[9], off[9], dvel[3];
+    PetscReal      fa[3], Jx[9], Jv[9], off[9], dvel[3];
 
     if (!cloth->springs.implicit[s]) continue;
     ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]], fa, Jx, Jv);
-    for (PetscInt i = 0; i < 9; i++) {
-      off[i]  = h * h * Jx[i] + h * Jv[i];
-      diag[i] = -off[i];
-    }
+    for (PetscInt i = 0; i < 9; i++) off[i] = h * h * Jx[i] + h * Jv[i];
     for (PetscInt c = 0; c < 3; c++) dvel[c] = v[3 * a + c] - v[3 * bb + c];
     /* the same blocks serve both ends: df_b/dx_b = df_a/dx_a, df_b/dx_a = -df_a/dx_a */
     for (PetscInt e = 0; e < 2; e++) {
-      const PetscInt  p = e ? bb : a, q = e ? a : bb;
-      const PetscInt  rp = cloth->row[p], rq = cloth->row[q];
+      const PetscInt  p = e ? bb : a, diag = cloth->slot[4 * s + 2 * e], offd = cloth->slot[4 * s + 2 * e + 1];
       const PetscReal sign = e ? -1 : 1;
 
-      if (p >= nl || rp < 0) continue;
-      PetscCall(MatSetValuesBlocked(cloth->A, 1, &rp, 1, &rp, diag, ADD_VALUES));
-      if (rq >= 0) PetscCall(MatSetValuesBlocked(cloth->A, 1, &rp, 1, &rq, off, ADD_VALUES));
-      for (PetscInt i = 0; i < 3; i++) b[3 * (rp - rstart) + i] += sign * h * h * (Jx[3 * i] * dvel[0] + Jx[3 * i + 1] * dvel[1] + Jx[3 * i + 2] * dvel[2]);
+      if (diag < 0) continue;
+      for (PetscInt i = 0; i < 9; i++) val[9 * diag + i] -= off[i];
+      if (offd >= 0)
+        for (PetscInt i = 0; i < 9; i++) val[9 * offd + i] += off[i];
+      for (PetscInt i = 0; i < 3; i++) b[3 * (cloth->row[p] - rstart) + i] += sign * h * h * (Jx[3 * i] * dvel[0] + Jx[3 * i + 1] * dvel[1] + Jx[3 * i + 2] * dvel[2]);
     }
   }
   PetscCall(VecRestoreArray(cloth->b, &b));
@@ -156,6 +188,11 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscCall(VecRestoreArrayRead(Xl, &x));
   PetscCall(VecGhostRestoreLocalForm(cloth->V, &Vl));
   PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  for (PetscInt k = 0; k < n; k++) {
+    const PetscInt r = rstart + k, len = cloth->blk_ptr[k + 1] - cloth->blk_ptr[k];
+
+    PetscCall(MatSetValuesBlocked(cloth->A, 1, &r, len, &cloth->blk_col[cloth->blk_ptr[k]], &val[9 * cloth->blk_ptr[k]], INSERT_VALUES));
+  }
   PetscCall(MatAssemblyBegin(cloth->A, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(cloth->A, MAT_FINAL_ASSEMBLY));
   PetscCall(PetscLogEventEnd(CLOTH_Assembly, cloth, 0, 0, 0));
