@@ -116,7 +116,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(PetscOptionsReal("-hc_ks", "Structural stretch stiffness (N/m)", "", cloth->material[CLOTH_STRUCTURAL].k, &cloth->material[CLOTH_STRUCTURAL].k, NULL));
   PetscCall(PetscOptionsReal("-hc_kc", "Structural compression stiffness (N/m)", "", cloth->material[CLOTH_STRUCTURAL].kc, &cloth->material[CLOTH_STRUCTURAL].kc, NULL));
   PetscCall(PetscOptionsReal("-hc_kshear", "Shear spring stiffness (N/m)", "", cloth->material[CLOTH_SHEAR].k, &cloth->material[CLOTH_SHEAR].k, NULL));
-  PetscCall(PetscOptionsReal("-hc_kbend", "Bending spring stiffness (N/m); 0 leaves bending out", "", cloth->material[CLOTH_BENDING].k, &cloth->material[CLOTH_BENDING].k, NULL));
+  PetscCall(PetscOptionsReal("-hc_kbend", "Bending spring stiffness (N/m); 0 makes bending springs inert", "", cloth->material[CLOTH_BENDING].k, &cloth->material[CLOTH_BENDING].k, NULL));
   PetscCall(PetscOptionsReal("-hc_kd", "Damping coefficient along every spring (N s/m)", "", cloth->material[CLOTH_STRUCTURAL].kd, &cloth->material[CLOTH_STRUCTURAL].kd, &set));
   if (set) cloth->material[CLOTH_SHEAR].kd = cloth->material[CLOTH_BENDING].kd = cloth->material[CLOTH_STRUCTURAL].kd;
   PetscCall(PetscOptionsString("-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", "", cloth->pin_names, cloth->pin_names, sizeof(cloth->pin_names), NULL));

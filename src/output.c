@@ -158,6 +158,12 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   PetscCall(WriteStringAttribute(cloth, cloth->out->file, "options", options));
   PetscCall(PetscFree(options));
   PetscCall(WriteStringAttribute(cloth, cloth->out->file, "format", "hycloth 1"));
+  {
+    double e[2] = {cloth->stats.kinetic_energy, cloth->stats.potential_energy};
+
+    PetscCall(WriteAttribute(cloth, cloth->out->file, "initial_kinetic_energy", H5T_NATIVE_DOUBLE, &e[0]));
+    PetscCall(WriteAttribute(cloth, cloth->out->file, "initial_potential_energy", H5T_NATIVE_DOUBLE, &e[1]));
+  }
   PetscCall(WriteMesh(cloth));
 
   group = H5Gcreate2(cloth->out->file, "steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
