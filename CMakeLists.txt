@@ -11,16 +11,17 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
 # Debian's PETSc.pc names neither HDF5 nor MPI: take them on their own
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-openmpi)
+pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 find_package(MPI REQUIRED COMPONENTS C)
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
 
 add_library(hycloth SHARED
   src/cloth.c src/accessors.c src/grid.c src/springs.c src/forces.c src/criterion.c
-  src/step.c src/rk4.c src/system.c src/partition.c src/output.c
+  src/step.c src/rk4.c src/system.c src/partition.c src/output.c src/scene.c
   src/effects/effects.c src/effects/gravity.c)
 target_include_directories(hycloth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src PRIVATE ${METIS_INCLUDE_DIR})
-target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 ${METIS_LIBRARY} m)
+target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 PkgConfig::YAML ${METIS_LIBRARY} m)
 target_compile_options(hycloth PRIVATE -Wall -Wno-unused-parameter)
 
 add_executable(hycloth_exe src/main.c)

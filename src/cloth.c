@@ -274,22 +274,15 @@ static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start)
   PetscFunctionReturn(0);
 }
 
-/*@
-  ClothRun - runs -hc_steps steps, writing output every -hc_output_every steps; the output file
-  is marked complete only when the run ends well
-@*/
-PetscErrorCode ClothRun(Cloth cloth)
+static PetscErrorCode RunSteps(Cloth cloth)
 {
   PetscLogDouble start, last = 0, now;
   PetscMPIInt    rank;
   PetscBool      tty;
 
   PetscFunctionBegin;
-  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
-  PetscCall(ClothSetUp(cloth));
   PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
   tty = (PetscBool)(!rank && isatty(STDOUT_FILENO) && !cloth->monitor);
-  if (cloth->output[0]) PetscCall(ClothOutputOpen(cloth));
   PetscCall(PetscTime(&start));
   for (PetscInt k = cloth->step; k < cloth->steps; k++) {
     PetscCall(ClothStep(cloth));
@@ -312,6 +305,29 @@ PetscErrorCode ClothRun(Cloth cloth)
       last = now;
     }
   }
+  PetscFunctionReturn(0);
+}
+
+/*@
+  ClothRun - runs -hc_steps steps, writing output every -hc_output_every steps. The output file
+  is marked complete only when the run ends well; a run that fails closes it as incomplete.
+@*/
+PetscErrorCode ClothRun(Cloth cloth)
+{
+  PetscErrorCode ierr;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(ClothSetUp(cloth));
+  if (cloth->output[0]) PetscCall(ClothOutputOpen(cloth));
+  ierr = RunSteps(cloth);
+  if (ierr && cloth->out) {
+    /* keep what was written, marked incomplete, then pass the error on */
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    (void)ClothOutputClose(cloth, PETSC_FALSE);
+    PetscCall(PetscPopErrorHandler());
+  }
+  PetscCall(ierr);
   if (cloth->out) PetscCall(ClothOutputClose(cloth, PETSC_TRUE));
   PetscFunctionReturn(0);
 }

@@ -42,6 +42,9 @@ typedef struct {
   PetscReal          wall_seconds; /* wall time of this step */
 } ClothStats;
 
+/* before PetscInitialize: every -options_file_yaml file opens and is valid YAML (0), or says why (1) */
+PETSC_EXTERN int            ClothCheckSceneFiles(int, char **);
+
 PETSC_EXTERN PetscErrorCode ClothInitializePackage(void);
 PETSC_EXTERN PetscErrorCode ClothFinalizePackage(void);
 

@@ -7,6 +7,7 @@ int main(int argc, char **argv)
 {
   Cloth cloth;
 
+  if (ClothCheckSceneFiles(argc, argv)) return 1;
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
   PetscCall(ClothCreate(PETSC_COMM_WORLD, &cloth));
   PetscCall(ClothSetFromOptions(cloth));

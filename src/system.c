@@ -31,7 +31,7 @@ PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
     PetscCall(KSPSetNormType(cloth->ksp, KSP_NORM_UNPRECONDITIONED));
     PetscCall(PCSetType(pc, PCSOR));
     PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_FORWARD_SWEEP));
-    PetscCall(KSPSetTolerances(cloth->ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 500));
+    PetscCall(KSPSetTolerances(cloth->ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 2000));
   } else {
     PetscCall(KSPSetType(cloth->ksp, KSPCG));
     PetscCall(PCSetType(pc, PCJACOBI));
