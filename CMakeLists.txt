@@ -30,3 +30,8 @@ target_link_libraries(hycloth_exe PRIVATE hycloth)
 
 enable_testing()
 add_subdirectory(tests)
+
+# the Python package's extension module (python/CMakeLists.txt)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/CMakeLists.txt)
+  add_subdirectory(python)
+endif()
