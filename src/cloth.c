@@ -134,6 +134,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscCall(PetscOptionsEnum("-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)", "", ClothPartitioners, (PetscEnum)cloth->partitioner, (PetscEnum *)&cloth->partitioner, NULL));
   PetscOptionsEnd();
 
   PetscCall(PetscStrcmp(output, "none", &flg));
@@ -222,6 +223,8 @@ PetscErrorCode ClothStep(Cloth cloth)
   PetscCall(PetscLogEventBegin(CLOTH_Step, cloth, 0, 0, 0));
   cloth->stats.implicit_particles = 0;
   cloth->stats.subregions         = 0;
+  cloth->stats.largest_subregion  = 0;
+  cloth->stats.crossing_subregions = 0;
   cloth->stats.ksp_iterations     = 0;
   cloth->stats.ksp_residual       = 0;
   cloth->stats.ksp_reason         = KSP_CONVERGED_ITERATING;
@@ -270,7 +273,7 @@ static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start)
   PetscCall(PetscTime(&now));
   elapsed = now - start;
   left    = elapsed / cloth->step * (cloth->steps - cloth->step);
-  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "%6" PetscInt_FMT " t %.4f E %.6e (K %.3e U %.6e) implicit %" PetscInt_FMT " (%.1f%%) subregions %" PetscInt_FMT " KSP %" PetscInt_FMT " %s res %.2e | %.1f s, %.1f s left\n", s->step, (double)s->time, (double)(s->kinetic_energy + s->potential_energy), (double)s->kinetic_energy, (double)s->potential_energy, s->implicit_particles, 100.0 * s->implicit_particles / PetscMax(1, nfree), s->subregions, s->ksp_iterations, s->ksp_reason ? KSPConvergedReasons[s->ksp_reason] : "-", (double)s->ksp_residual, elapsed, left));
+  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "%6" PetscInt_FMT " t %.4f E %.6e (K %.3e U %.6e) implicit %" PetscInt_FMT " (%.1f%%) subregions %" PetscInt_FMT " (largest %" PetscInt_FMT ", %" PetscInt_FMT " across ranks) KSP %" PetscInt_FMT " %s res %.2e | %.1f s, %.1f s left\n", s->step, (double)s->time, (double)(s->kinetic_energy + s->potential_energy), (double)s->kinetic_energy, (double)s->potential_energy, s->implicit_particles, 100.0 * s->implicit_particles / PetscMax(1, nfree), s->subregions, s->largest_subregion, s->crossing_subregions, s->ksp_iterations, s->ksp_reason ? KSPConvergedReasons[s->ksp_reason] : "-", (double)s->ksp_residual, elapsed, left));
   PetscFunctionReturn(0);
 }
 
@@ -347,6 +350,7 @@ PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPushTab(viewer));
   PetscCall(PetscViewerASCIIPrintf(viewer, "integrator %s, dt %g, %" PetscInt_FMT " steps, hybrid threshold %g\n", ClothIntegrators[cloth->integrator], (double)cloth->dt, cloth->steps, (double)cloth->threshold));
   PetscCall(PetscViewerASCIIPrintf(viewer, "particles %" PetscInt_FMT " (%" PetscInt_FMT " pinned) on %d ranks; springs structural %" PetscInt_FMT ", shear %" PetscInt_FMT ", bending %" PetscInt_FMT "\n", cloth->np_global, cloth->npinned_global, size, cloth->counts[0], cloth->counts[1], cloth->counts[2]));
+  if (cloth->setupcalled) PetscCall(PetscViewerASCIIPrintf(viewer, "partition %s: edge cut %" PetscInt_FMT " springs (%.2f%%), load imbalance %.3f\n", ClothPartitioners[cloth->partitioner], cloth->edge_cut, 100.0 * cloth->edge_cut / PetscMax(1, cloth->counts[0] + cloth->counts[1] + cloth->counts[2]), (double)cloth->load_imbalance));
   for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) PetscCall(PetscViewerASCIIPrintf(viewer, "%s: k %g, kc %g, kd %g\n", ClothSpringFamilies[f], (double)cloth->material[f].k, (double)cloth->material[f].kc, (double)cloth->material[f].kd));
   PetscCall(PetscViewerASCIIPrintf(viewer, "effects:"));
   PetscCall(PetscViewerASCIIUseTabs(viewer, PETSC_FALSE));

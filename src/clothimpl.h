@@ -37,6 +37,14 @@ typedef struct {
 
 typedef struct _ClothEffect *ClothEffect;
 
+typedef enum {
+  CLOTH_PARTITION_DEFAULT, /* metis on more than one rank, else contiguous */
+  CLOTH_PARTITION_CONTIGUOUS,
+  CLOTH_PARTITION_METIS,
+  CLOTH_PARTITION_METIS_RECURSIVE
+} ClothPartitioner;
+PETSC_INTERN const char *const ClothPartitioners[];
+
 typedef struct _ClothOps {
   int dummy;
 } ClothOps;
@@ -59,6 +67,7 @@ struct _p_Cloth {
   char                output[PETSC_MAX_PATH_LEN]; /* empty: no output */
   PetscInt            output_every;
   PetscBool           monitor, view;
+  ClothPartitioner    partitioner;
   PetscBool           ksp_fail_error;
   PetscBool           explicit_guess; /* dv0 = h M^-1 f, as in the paper */
   char                pin_names[PETSC_MAX_PATH_LEN];
@@ -73,6 +82,8 @@ struct _p_Cloth {
   PetscReal *mass;                  /* owned + ghosts */
   PetscBool *pinned;                /* owned + ghosts */
   PetscInt   np_global, npinned_global, nquads_global;
+  PetscInt   edge_cut;       /* springs whose ends are on different ranks */
+  PetscReal  load_imbalance; /* largest rank's particles over the mean */
   PetscInt   counts[CLOTH_NUM_FAMILIES];
   ClothLocalSprings springs;
 
@@ -122,7 +133,8 @@ PETSC_INTERN void      ClothSpringEval(const PetscReal[3], const PetscReal[3], c
 PETSC_INTERN PetscReal ClothSpringEnergy(const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *);
 PETSC_INTERN PetscReal ClothSpringTangentStiffness(const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *);
 
-/* ownership and communication (partition.c) */
+/* who owns which particle (partition.c); ghosts and exchanges (distribute.c) */
+PETSC_INTERN PetscErrorCode ClothPartition(Cloth, PetscInt[], PetscInt *, PetscInt *);
 PETSC_INTERN PetscErrorCode ClothDistribute(Cloth);
 PETSC_INTERN PetscErrorCode ClothGhostUpdate(Cloth, Vec);
 PETSC_INTERN PetscErrorCode ClothExchangeLabels(Cloth, const PetscReal[], PetscReal[]);
@@ -133,7 +145,7 @@ PETSC_INTERN PetscErrorCode ClothComputeEnergies(Cloth, PetscReal *, PetscReal *
 
 /* criterion and subregions (criterion.c) */
 PETSC_INTERN PetscErrorCode ClothEvaluateCriterion(Cloth);
-PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *);
+PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *, PetscInt *, PetscInt *);
 
 /* the implicit system (system.c) */
 PETSC_INTERN PetscErrorCode ClothSystemCreateKSP(Cloth);

@@ -138,18 +138,25 @@ static PetscInt Find(PetscInt *parent, PetscInt i)
 /* Connected components of the implicit spring graph over the implicit particles, in parallel:
    union-find on each rank's springs, then the smallest row number of each component spreads
    across ranks through the ghosts until nothing changes. Pinned particles are no node: two
-   regions that meet only at a pin are independent. */
-PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count)
+   regions that meet only at a pin are independent. Counts the components, the largest one's
+   particles, and those that cross ranks (a member has an implicit spring to another rank's). */
+PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count, PetscInt *largest, PetscInt *crossing)
 {
   const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
   PetscInt      *parent, roots = 0;
-  PetscReal     *label, *local, *best;
-  PetscBool      changed = PETSC_TRUE;
+  PetscReal     *label, *local, *best, max;
+  PetscBool      changed = PETSC_TRUE, *boundary;
+  Vec            size, cross;
+  PetscInt       rlo, rhi, ncross = 0;
+  const PetscScalar *sz, *cr;
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(CLOTH_Subregions, cloth, 0, 0, 0));
-  PetscCall(PetscMalloc4(nt, &parent, nl, &label, nt, &local, nt, &best));
-  for (PetscInt l = 0; l < nl; l++) label[l] = cloth->row[l];
+  PetscCall(PetscMalloc5(nt, &parent, nl, &label, nt, &local, nt, &best, nl, &boundary));
+  for (PetscInt l = 0; l < nl; l++) {
+    label[l]    = cloth->row[l];
+    boundary[l] = PETSC_FALSE;
+  }
   PetscCall(ClothExchangeLabels(cloth, label, local));
   for (PetscInt l = 0; l < nt; l++) parent[l] = l;
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
@@ -159,6 +166,8 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count)
       const PetscInt ra = Find(parent, a), rb = Find(parent, b);
 
       if (ra != rb) parent[PetscMax(ra, rb)] = PetscMin(ra, rb);
+      if (a < nl && b >= nl) boundary[a] = PETSC_TRUE;
+      if (b < nl && a >= nl) boundary[b] = PETSC_TRUE;
     }
   }
   while (changed) {
@@ -180,7 +189,33 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count)
   for (PetscInt l = 0; l < nl; l++)
     if (cloth->row[l] >= 0 && label[l] == cloth->row[l]) roots++;
   PetscCallMPI(MPIU_Allreduce(&roots, count, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
-  PetscCall(PetscFree4(parent, label, local, best));
+
+  /* sizes and crossings, gathered at each component's root row */
+  PetscCall(VecCreateMPI(PetscObjectComm((PetscObject)cloth), cloth->nimplicit_local, PETSC_DETERMINE, &size));
+  PetscCall(VecDuplicate(size, &cross));
+  for (PetscInt l = 0; l < nl; l++) {
+    const PetscInt root = (PetscInt)label[l];
+
+    if (cloth->row[l] < 0) continue;
+    PetscCall(VecSetValue(size, root, 1.0, ADD_VALUES));
+    if (boundary[l]) PetscCall(VecSetValue(cross, root, 1.0, ADD_VALUES));
+  }
+  PetscCall(VecAssemblyBegin(size));
+  PetscCall(VecAssemblyBegin(cross));
+  PetscCall(VecAssemblyEnd(size));
+  PetscCall(VecAssemblyEnd(cross));
+  PetscCall(VecMax(size, NULL, &max));
+  *largest = (PetscInt)max;
+  PetscCall(VecGetOwnershipRange(cross, &rlo, &rhi));
+  PetscCall(VecGetArrayRead(cross, &cr));
+  PetscCall(VecGetArrayRead(size, &sz));
+  for (PetscInt i = 0; i < rhi - rlo; i++) ncross += sz[i] > 0 && cr[i] > 0;
+  PetscCall(VecRestoreArrayRead(size, &sz));
+  PetscCall(VecRestoreArrayRead(cross, &cr));
+  PetscCallMPI(MPIU_Allreduce(&ncross, crossing, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  PetscCall(VecDestroy(&size));
+  PetscCall(VecDestroy(&cross));
+  PetscCall(PetscFree5(parent, label, local, best, boundary));
   PetscCall(PetscLogEventEnd(CLOTH_Subregions, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }

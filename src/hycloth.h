@@ -35,7 +35,9 @@ typedef struct {
   PetscReal          kinetic_energy;
   PetscReal          potential_energy; /* elastic + external (gravity) */
   PetscInt           implicit_particles;
-  PetscInt           subregions; /* connected components of the implicit spring graph */
+  PetscInt           subregions;          /* connected components of the implicit spring graph */
+  PetscInt           largest_subregion;   /* particles in the largest one */
+  PetscInt           crossing_subregions; /* those with particles on more than one rank */
   PetscInt           ksp_iterations;
   PetscReal          ksp_residual; /* true relative residual ||b - A dv|| / ||b|| after the solve */
   KSPConvergedReason ksp_reason;

@@ -19,7 +19,7 @@
 typedef struct {
   int    step;
   double time, kinetic_energy, potential_energy;
-  int    implicit_particles, subregions, ksp_iterations;
+  int    implicit_particles, subregions, largest_subregion, crossing_subregions, ksp_iterations;
   double ksp_residual;
   int    ksp_reason;
   double wall_seconds;
@@ -158,6 +158,13 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   PetscCall(WriteStringAttribute(cloth, cloth->out->file, "options", options));
   PetscCall(PetscFree(options));
   PetscCall(WriteStringAttribute(cloth, cloth->out->file, "format", "hycloth 1"));
+  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "partition", ClothPartitioners[cloth->partitioner]));
+  PetscCall(WriteAttribute(cloth, cloth->out->file, "edge_cut", H5T_NATIVE_PETSCINT, &cloth->edge_cut));
+  {
+    double imbalance = cloth->load_imbalance;
+
+    PetscCall(WriteAttribute(cloth, cloth->out->file, "load_imbalance", H5T_NATIVE_DOUBLE, &imbalance));
+  }
   {
     double e[2] = {cloth->stats.kinetic_energy, cloth->stats.potential_energy};
 
@@ -179,6 +186,8 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   STATS_FIELD(potential_energy, H5T_NATIVE_DOUBLE);
   STATS_FIELD(implicit_particles, H5T_NATIVE_INT);
   STATS_FIELD(subregions, H5T_NATIVE_INT);
+  STATS_FIELD(largest_subregion, H5T_NATIVE_INT);
+  STATS_FIELD(crossing_subregions, H5T_NATIVE_INT);
   STATS_FIELD(ksp_iterations, H5T_NATIVE_INT);
   STATS_FIELD(ksp_residual, H5T_NATIVE_DOUBLE);
   STATS_FIELD(ksp_reason, H5T_NATIVE_INT);
@@ -216,6 +225,8 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->potential_energy   = s->potential_energy;
   row->implicit_particles = (int)s->implicit_particles;
   row->subregions         = (int)s->subregions;
+  row->largest_subregion   = (int)s->largest_subregion;
+  row->crossing_subregions = (int)s->crossing_subregions;
   row->ksp_iterations     = (int)s->ksp_iterations;
   row->ksp_residual       = s->ksp_residual;
   row->ksp_reason         = (int)s->ksp_reason;

@@ -1,154 +1,86 @@
-/* Ownership and communication: which rank owns which particle, the springs each rank computes,
-   the ghost layout, and the exchanges of ghost values. Every other file sees only local indices
-   (owned particles first, then ghosts) and calls ClothGhostUpdate/ClothExchangeLabels.
-
-   The split here is contiguous in input order. The springs a rank computes are those with at
-   least one owned end; a spring that crosses ranks is computed on both (redundantly), and each
-   rank adds its force only to its own end, so no reverse scatter is needed. */
+/* Who owns which particle. `metis` partitions the particle graph (springs as edges) with METIS
+   k-way into one part per rank, `metis_recursive` with recursive bisection, `contiguous` splits the
+   input order evenly. Particles are then renumbered so that each rank owns a contiguous range of
+   global indices (input order kept within a rank); the map back to input order is kept for output
+   and every user-facing index. METIS runs on rank 0 (no ParMETIS here) and the parts are broadcast. */
 #include "clothimpl.h"
+#include <metis.h>
 
-static PetscErrorCode LocalIndex(Cloth cloth, PetscInt g, PetscInt *l)
+const char *const ClothPartitioners[] = {"default", "contiguous", "metis", "metis_recursive", "ClothPartitioner", "CLOTH_PARTITION_", NULL};
+
+static PetscErrorCode MetisParts(Cloth cloth, PetscMPIInt nparts, PetscInt part[])
 {
+  const ClothMesh *mesh = &cloth->mesh;
+  idx_t            nv = (idx_t)mesh->np, ncon = 1, np_ = nparts, cut = 0, options[METIS_NOPTIONS], *xadj, *adj, *where;
+  PetscInt        *deg;
+  int              status;
+
   PetscFunctionBegin;
-  if (g >= cloth->rstart && g < cloth->rstart + cloth->nlocal) *l = g - cloth->rstart;
-  else {
-    PetscCall(PetscFindInt(g, cloth->nghost, cloth->ghosts, l));
-    PetscCheck(*l >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Particle %" PetscInt_FMT " is neither owned nor a ghost", g);
-    *l += cloth->nlocal;
+  PetscCall(PetscCalloc1(mesh->np, &deg));
+  for (PetscInt s = 0; s < mesh->ns; s++) {
+    deg[mesh->ends[2 * s]]++;
+    deg[mesh->ends[2 * s + 1]]++;
   }
+  PetscCall(PetscMalloc3(mesh->np + 1, &xadj, 2 * mesh->ns, &adj, mesh->np, &where));
+  xadj[0] = 0;
+  for (PetscInt p = 0; p < mesh->np; p++) xadj[p + 1] = xadj[p] + deg[p];
+  for (PetscInt p = 0; p < mesh->np; p++) deg[p] = xadj[p];
+  for (PetscInt s = 0; s < mesh->ns; s++) {
+    const PetscInt a = mesh->ends[2 * s], b = mesh->ends[2 * s + 1];
+
+    adj[deg[a]++] = b;
+    adj[deg[b]++] = a;
+  }
+  METIS_SetDefaultOptions(options);
+  options[METIS_OPTION_NUMBERING] = 0;
+  options[METIS_OPTION_SEED]      = 17; /* the same partition every run */
+  if (cloth->partitioner == CLOTH_PARTITION_METIS_RECURSIVE) status = METIS_PartGraphRecursive(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
+  else status = METIS_PartGraphKway(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
+  PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS failed to partition %" PetscInt_FMT " particles into %d parts (status %d)", mesh->np, nparts, status);
+  for (PetscInt p = 0; p < mesh->np; p++) part[p] = where[p];
+  PetscCall(PetscFree3(xadj, adj, where));
+  PetscCall(PetscFree(deg));
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothDistribute(Cloth cloth)
+/* global_of_input[p]: the global index of input particle p; *n and *rstart: this rank's range */
+PetscErrorCode ClothPartition(Cloth cloth, PetscInt global_of_input[], PetscInt *n, PetscInt *rstart)
 {
   MPI_Comm         comm = PetscObjectComm((PetscObject)cloth);
   const ClothMesh *mesh = &cloth->mesh;
-  PetscInt         n = PETSC_DECIDE, np = mesh->np, nl, *global_of_input, *ends, ns = 0, nghost = 0, *gidx, *nidx;
-  PetscReal       *x, *v, centroid[3] = {0, 0, 0};
-  IS               from, to;
+  PetscMPIInt      size, rank;
+  PetscInt        *part, *count, *offset, largest = 0;
 
   PetscFunctionBegin;
-  PetscCall(PetscSplitOwnership(comm, &n, &np));
-  PetscCallMPI(MPI_Scan(&n, &cloth->rstart, 1, MPIU_INT, MPI_SUM, comm));
-  cloth->rstart -= n;
-  cloth->nlocal = nl = n;
-  PetscCall(PetscMalloc1(np, &global_of_input));
-  for (PetscInt p = 0; p < np; p++) global_of_input[p] = p;
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCheck(mesh->np >= size, comm, PETSC_ERR_USER_INPUT, "%" PetscInt_FMT " particles cannot be shared by %d ranks: every rank needs at least one; use fewer ranks or a larger cloth", mesh->np, size);
+  if (cloth->partitioner == CLOTH_PARTITION_DEFAULT) cloth->partitioner = size > 1 ? CLOTH_PARTITION_METIS : CLOTH_PARTITION_CONTIGUOUS;
+  PetscCall(PetscMalloc1(mesh->np, &part));
+  PetscCall(PetscCalloc2(size, &count, size + 1, &offset));
+  if (cloth->partitioner == CLOTH_PARTITION_CONTIGUOUS || size == 1) {
+    for (PetscMPIInt r = 0, p = 0; r < size; r++) {
+      PetscInt nr = mesh->np / size + (r < mesh->np % size);
 
-  /* the springs this rank computes, and the ends it does not own */
-  PetscCall(PetscMalloc1(2 * mesh->ns, &ends));
-  PetscCall(PetscMalloc1(2 * mesh->ns, &cloth->ghosts));
-  for (PetscInt s = 0; s < mesh->ns; s++) {
-    const PetscInt a = global_of_input[mesh->ends[2 * s]], b = global_of_input[mesh->ends[2 * s + 1]];
-    const PetscBool oa = (PetscBool)(a >= cloth->rstart && a < cloth->rstart + nl), ob = (PetscBool)(b >= cloth->rstart && b < cloth->rstart + nl);
-
-    if (!oa && !ob) continue;
-    if (!oa) cloth->ghosts[nghost++] = a;
-    if (!ob) cloth->ghosts[nghost++] = b;
-    ends[2 * ns]     = s; /* the mesh spring, until local ends are known */
-    ends[2 * ns + 1] = 0;
-    ns++;
-  }
-  PetscCall(PetscSortRemoveDupsInt(&nghost, cloth->ghosts));
-  cloth->nghost = nghost;
-
-  cloth->springs.n = ns;
-  PetscCall(PetscMalloc4(2 * ns, &cloth->springs.ends, ns, &cloth->springs.family, ns, &cloth->springs.rest, ns, &cloth->springs.implicit));
-  for (PetscInt k = 0; k < ns; k++) {
-    const PetscInt  s = ends[2 * k], pa = mesh->ends[2 * s], pb = mesh->ends[2 * s + 1];
-    const PetscReal d[3] = {mesh->X[3 * pa] - mesh->X[3 * pb], mesh->X[3 * pa + 1] - mesh->X[3 * pb + 1], mesh->X[3 * pa + 2] - mesh->X[3 * pb + 2]};
-
-    PetscCall(LocalIndex(cloth, global_of_input[pa], &cloth->springs.ends[2 * k]));
-    PetscCall(LocalIndex(cloth, global_of_input[pb], &cloth->springs.ends[2 * k + 1]));
-    cloth->springs.family[k]   = mesh->family[s];
-    cloth->springs.rest[k]     = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    cloth->springs.implicit[k] = PETSC_FALSE;
-  }
-  PetscCall(PetscFree(ends));
-
-  /* particle data for owned and ghost particles */
-  PetscCall(PetscMalloc3(nl + nghost, &cloth->input_of_global, nl + nghost, &cloth->mass, nl + nghost, &cloth->pinned));
-  {
-    PetscInt *input_of_any;
-
-    PetscCall(PetscMalloc1(np, &input_of_any));
-    for (PetscInt p = 0; p < np; p++) input_of_any[global_of_input[p]] = p;
-    for (PetscInt l = 0; l < nl + nghost; l++) {
-      const PetscInt g = l < nl ? cloth->rstart + l : cloth->ghosts[l - nl], p = input_of_any[g];
-
-      cloth->input_of_global[l] = p;
-      cloth->mass[l]            = mesh->mass[p];
-      cloth->pinned[l]          = mesh->pinned[p];
+      for (PetscInt k = 0; k < nr; k++) part[p++] = r;
     }
-    PetscCall(PetscFree(input_of_any));
+  } else {
+    if (!rank) PetscCall(MetisParts(cloth, size, part));
+    PetscCallMPI(MPI_Bcast(part, (PetscMPIInt)mesh->np, MPIU_INT, 0, comm));
   }
-  PetscCall(PetscFree(global_of_input));
-
-  /* state vectors */
-  PetscCall(VecCreateGhostBlock(comm, 3, 3 * nl, PETSC_DECIDE, nghost, cloth->ghosts, &cloth->X));
-  PetscCall(VecDuplicate(cloth->X, &cloth->V));
-  PetscCall(VecDuplicate(cloth->X, &cloth->F));
-  PetscCall(VecCreateGhost(comm, nl, PETSC_DECIDE, nghost, cloth->ghosts, &cloth->label));
-  {
-    PetscInt nn = PETSC_DECIDE; /* whole particles per rank in input order */
-
-    PetscCall(PetscSplitOwnership(comm, &nn, &np));
-    PetscCall(VecCreateMPI(comm, 3 * nn, 3 * np, &cloth->natural));
+  for (PetscInt p = 0; p < mesh->np; p++) count[part[p]]++;
+  for (PetscMPIInt r = 0; r < size; r++) {
+    PetscCheck(count[r] > 0, comm, PETSC_ERR_USER_INPUT, "The %s partition left rank %d without particles; use -hc_partition contiguous or fewer ranks", ClothPartitioners[cloth->partitioner], r);
+    offset[r + 1] = offset[r] + count[r];
+    largest       = PetscMax(largest, count[r]);
   }
-  PetscCall(VecSetBlockSize(cloth->natural, 3));
-
-  /* the map to input order, for output and for every user-facing index */
-  PetscCall(PetscMalloc2(nl, &gidx, nl, &nidx));
-  for (PetscInt l = 0; l < nl; l++) {
-    gidx[l] = cloth->rstart + l;
-    nidx[l] = cloth->input_of_global[l];
-  }
-  PetscCall(ISCreateBlock(comm, 3, nl, gidx, PETSC_COPY_VALUES, &from));
-  PetscCall(ISCreateBlock(comm, 3, nl, nidx, PETSC_COPY_VALUES, &to));
-  PetscCall(VecScatterCreate(cloth->X, from, cloth->natural, to, &cloth->to_natural));
-  PetscCall(ISDestroy(&from));
-  PetscCall(ISDestroy(&to));
-  PetscCall(PetscFree2(gidx, nidx));
-
-  /* initial state: the rest shape, stretched about its centroid by -hc_initial_stretch, at rest */
-  for (PetscInt p = 0; p < np; p++)
-    for (PetscInt c = 0; c < 3; c++) centroid[c] += mesh->X[3 * p + c] / np;
-  PetscCall(VecGetArray(cloth->X, &x));
-  for (PetscInt l = 0; l < nl; l++)
-    for (PetscInt c = 0; c < 3; c++) x[3 * l + c] = centroid[c] + cloth->initial_stretch * (mesh->X[3 * cloth->input_of_global[l] + c] - centroid[c]);
-  PetscCall(VecRestoreArray(cloth->X, &x));
-  PetscCall(VecGetArray(cloth->V, &v));
-  for (PetscInt i = 0; i < 3 * nl; i++) v[i] = 0;
-  PetscCall(VecRestoreArray(cloth->V, &v));
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode ClothGhostUpdate(Cloth cloth, Vec v)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscLogEventBegin(CLOTH_Ghost, cloth, 0, 0, 0));
-  PetscCall(VecGhostUpdateBegin(v, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecGhostUpdateEnd(v, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(PetscLogEventEnd(CLOTH_Ghost, cloth, 0, 0, 0));
-  PetscFunctionReturn(0);
-}
-
-/* One value per owned particle in, the same values for owned and ghost particles out */
-PetscErrorCode ClothExchangeLabels(Cloth cloth, const PetscReal owned[], PetscReal local[])
-{
-  Vec                lv;
-  PetscScalar       *a;
-  const PetscScalar *la;
-
-  PetscFunctionBegin;
-  PetscCall(VecGetArray(cloth->label, &a));
-  for (PetscInt l = 0; l < cloth->nlocal; l++) a[l] = owned[l];
-  PetscCall(VecRestoreArray(cloth->label, &a));
-  PetscCall(ClothGhostUpdate(cloth, cloth->label));
-  PetscCall(VecGhostGetLocalForm(cloth->label, &lv));
-  PetscCall(VecGetArrayRead(lv, &la));
-  for (PetscInt l = 0; l < cloth->nlocal + cloth->nghost; l++) local[l] = la[l];
-  PetscCall(VecRestoreArrayRead(lv, &la));
-  PetscCall(VecGhostRestoreLocalForm(cloth->label, &lv));
+  for (PetscInt p = 0; p < mesh->np; p++) global_of_input[p] = offset[part[p]]++;
+  *n      = count[rank];
+  *rstart = offset[rank] - count[rank];
+  cloth->edge_cut = 0;
+  for (PetscInt s = 0; s < mesh->ns; s++) cloth->edge_cut += part[mesh->ends[2 * s]] != part[mesh->ends[2 * s + 1]];
+  cloth->load_imbalance = (PetscReal)largest * size / mesh->np;
+  PetscCall(PetscFree(part));
+  PetscCall(PetscFree2(count, offset));
   PetscFunctionReturn(0);
 }

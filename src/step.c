@@ -27,7 +27,7 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   cloth->stats.implicit_particles = nimpl;
   if (nimpl) {
     PetscCall(ClothSystemSolve(cloth, cloth->Kv));
-    PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions));
+    PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
   }
 
   PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));

@@ -53,8 +53,8 @@ PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
 static PetscErrorCode CreateMatrix(Cloth cloth)
 {
   const PetscInt nl = cloth->nlocal, n = cloth->nimplicit_local;
-  PetscInt      *dnnz, *onnz, *fill, rstart, nblk;
-  PetscBool      inode_set, sbaij;
+  PetscInt      *dnnz, *onnz, *dnnzu, *onnzu, *fill, rstart, nblk;
+  PetscBool      inode_set, sbaij, aij;
 
   PetscFunctionBegin;
   PetscCall(MatDestroy(&cloth->A));
@@ -63,22 +63,25 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(VecDestroy(&cloth->r));
   PetscCall(PetscFree(cloth->blk_ptr));
   PetscCall(PetscFree3(cloth->blk_col, cloth->slot, cloth->blk_val));
-  PetscCall(PetscCalloc3(n, &dnnz, n, &onnz, n, &fill));
+  PetscCall(PetscCalloc5(n, &dnnz, n, &onnz, n, &dnnzu, n, &onnzu, n, &fill));
   PetscCallMPI(MPI_Scan(&n, &rstart, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   rstart -= n;
   for (PetscInt l = 0; l < nl; l++)
-    if (cloth->row[l] >= 0) dnnz[cloth->row[l] - rstart] = 1;
+    if (cloth->row[l] >= 0) dnnz[cloth->row[l] - rstart] = dnnzu[cloth->row[l] - rstart] = 1;
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
-    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
+    if (!cloth->springs.implicit[s] || cloth->row[cloth->springs.ends[2 * s]] < 0 || cloth->row[cloth->springs.ends[2 * s + 1]] < 0) continue;
+    for (PetscInt e = 0; e < 2; e++) {
+      const PetscInt p = cloth->springs.ends[2 * s + e], q = cloth->springs.ends[2 * s + 1 - e];
+      const PetscInt k = cloth->row[p] - rstart, upper = cloth->row[q] > cloth->row[p]; /* sbaij keeps the upper triangle */
 
-    if (!cloth->springs.implicit[s] || cloth->row[a] < 0 || cloth->row[b] < 0) continue;
-    if (a < nl) {
-      if (b < nl) dnnz[cloth->row[a] - rstart]++;
-      else onnz[cloth->row[a] - rstart]++;
-    }
-    if (b < nl) {
-      if (a < nl) dnnz[cloth->row[b] - rstart]++;
-      else onnz[cloth->row[b] - rstart]++;
+      if (p >= nl) continue;
+      if (q < nl) {
+        dnnz[k]++;
+        dnnzu[k] += upper;
+      } else {
+        onnz[k]++;
+        onnzu[k] += upper;
+      }
     }
   }
 
@@ -114,10 +117,11 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatSetBlockSize(cloth->A, 3));
   PetscCall(MatSetType(cloth->A, MATAIJ));
   PetscCall(MatSetFromOptions(cloth->A));
-  PetscCall(MatXAIJSetPreallocation(cloth->A, 3, dnnz, onnz, NULL, NULL));
+  PetscCall(MatXAIJSetPreallocation(cloth->A, 3, dnnz, onnz, dnnzu, onnzu));
   /* inode AIJ MatMult is much slower on these 3x3 blocks (DESIGN.md); -mat_no_inode false restores it */
   PetscCall(PetscOptionsHasName(NULL, NULL, "-mat_no_inode", &inode_set));
-  if (!inode_set) PetscCall(MatSetOption(cloth->A, MAT_USE_INODES, PETSC_FALSE));
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->A, &aij, MATSEQAIJ, MATMPIAIJ, ""));
+  if (aij && !inode_set) PetscCall(MatSetOption(cloth->A, MAT_USE_INODES, PETSC_FALSE));
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->A, &sbaij, MATSEQSBAIJ, MATMPISBAIJ, ""));
   if (sbaij) PetscCall(MatSetOption(cloth->A, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE)); /* it keeps the upper half */
   PetscCall(MatSetOption(cloth->A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
@@ -128,7 +132,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(VecDuplicate(cloth->b, &cloth->r));
   PetscCall(KSPReset(cloth->ksp)); /* the size changes; type and options stay */
   PetscCall(KSPSetOperators(cloth->ksp, cloth->A, cloth->A));
-  PetscCall(PetscFree3(dnnz, onnz, fill));
+  PetscCall(PetscFree5(dnnz, onnz, dnnzu, onnzu, fill));
   PetscFunctionReturn(0);
 }
 
