@@ -134,6 +134,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscCall(PetscOptionsBool("-hc_system_all_rows", "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)", "", cloth->all_rows, &cloth->all_rows, NULL));
   PetscCall(PetscOptionsEnum("-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)", "", ClothPartitioners, (PetscEnum)cloth->partitioner, (PetscEnum *)&cloth->partitioner, NULL));
   PetscOptionsEnd();
 
@@ -189,7 +190,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(VecDuplicate(cloth->X, &cloth->Vs));
   PetscCall(VecDuplicate(cloth->F, &cloth->Kx));
   PetscCall(VecDuplicate(cloth->F, &cloth->Kv));
-  PetscCall(PetscMalloc3(cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev));
+  PetscCall(PetscMalloc4(cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev, cloth->nlocal + cloth->nghost, &cloth->implicit_particle));
   for (PetscInt s = 0; s < cloth->springs.n; s++) cloth->implicit_prev[s] = PETSC_FALSE;
   if (cloth->integrator == CLOTH_IMPLICIT || cloth->integrator == CLOTH_HYBRID) PetscCall(ClothSystemCreateKSP(cloth));
   /* rank 0 keeps the whole mesh for the output file */
@@ -381,7 +382,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(PetscFree(c->ghosts));
   PetscCall(PetscFree3(c->input_of_global, c->mass, c->pinned));
   PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));
-  PetscCall(PetscFree3(c->kappa, c->row, c->implicit_prev));
+  PetscCall(PetscFree4(c->kappa, c->row, c->implicit_prev, c->implicit_particle));
   PetscCall(PetscFree(c->blk_ptr));
   PetscCall(PetscFree3(c->blk_col, c->slot, c->blk_val));
   PetscCall(PetscFree(c->pin_indices));

@@ -99,7 +99,10 @@ struct _p_Cloth {
   /* the criterion and the implicit system */
   PetscReal *kappa;    /* owned: the largest kappa over families */
   PetscInt  *row;      /* owned + ghosts: global row block of the implicit system, -1 if none */
-  PetscInt   nimplicit_local;
+  PetscInt   nimplicit_local; /* owned particles with an implicit spring */
+  PetscInt   nrows_local;     /* owned rows of the system: the implicit particles, or every free one with -hc_system_rows all */
+  PetscBool *implicit_particle; /* owned + ghosts: touches an implicit spring (pinned: never) */
+  PetscBool  all_rows;
   Mat        A;
   Vec        b, dv, r;
   KSP        ksp;

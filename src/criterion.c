@@ -82,7 +82,7 @@ static PetscErrorCode HybridSplit(Cloth cloth)
 PetscErrorCode ClothEvaluateCriterion(Cloth cloth)
 {
   const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
-  PetscInt       nimpl = 0, start;
+  PetscInt       nimpl = 0, nrows = 0, start;
   PetscReal     *rows, *lrows;
   PetscBool      changed = PETSC_FALSE;
 
@@ -98,22 +98,25 @@ PetscErrorCode ClothEvaluateCriterion(Cloth cloth)
   default:
     PetscCall(AllSprings(cloth, PETSC_FALSE));
   }
-  for (PetscInt l = 0; l < nt; l++) cloth->row[l] = -1;
+  for (PetscInt l = 0; l < nt; l++) cloth->implicit_particle[l] = PETSC_FALSE;
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     if (!cloth->springs.implicit[s]) continue;
     for (PetscInt e = 0; e < 2; e++) {
       const PetscInt p = cloth->springs.ends[2 * s + e];
 
-      if (p < nl && !cloth->pinned[p]) cloth->row[p] = 0;
+      if (!cloth->pinned[p]) cloth->implicit_particle[p] = PETSC_TRUE;
     }
   }
-  PetscCall(PetscMalloc2(nl, &rows, nt, &lrows));
-  for (PetscInt l = 0; l < nl; l++)
-    if (cloth->row[l] == 0) nimpl++;
-  PetscCallMPI(MPI_Scan(&nimpl, &start, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
-  start -= nimpl;
+  for (PetscInt l = 0; l < nl; l++) {
+    nimpl += cloth->implicit_particle[l];
+    nrows += cloth->all_rows ? !cloth->pinned[l] : cloth->implicit_particle[l];
+  }
   cloth->nimplicit_local = nimpl;
-  for (PetscInt l = 0, k = start; l < nl; l++) rows[l] = cloth->row[l] == 0 ? k++ : -1;
+  cloth->nrows_local     = nrows;
+  PetscCall(PetscMalloc2(nl, &rows, nt, &lrows));
+  PetscCallMPI(MPI_Scan(&nrows, &start, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  start -= nrows;
+  for (PetscInt l = 0, k = start; l < nl; l++) rows[l] = (cloth->all_rows ? !cloth->pinned[l] : cloth->implicit_particle[l]) ? k++ : -1;
   PetscCall(ClothExchangeLabels(cloth, rows, lrows));
   for (PetscInt l = 0; l < nt; l++) cloth->row[l] = (PetscInt)lrows[l];
   PetscCall(PetscFree2(rows, lrows));
@@ -162,7 +165,7 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count, PetscInt *larg
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
 
-    if (cloth->springs.implicit[s] && cloth->row[a] >= 0 && cloth->row[b] >= 0) {
+    if (cloth->springs.implicit[s] && cloth->implicit_particle[a] && cloth->implicit_particle[b]) {
       const PetscInt ra = Find(parent, a), rb = Find(parent, b);
 
       if (ra != rb) parent[PetscMax(ra, rb)] = PetscMin(ra, rb);
@@ -175,9 +178,9 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count, PetscInt *larg
 
     for (PetscInt l = 0; l < nt; l++) best[l] = PETSC_MAX_REAL;
     for (PetscInt l = 0; l < nt; l++)
-      if (cloth->row[l] >= 0) best[Find(parent, l)] = PetscMin(best[Find(parent, l)], local[l]);
+      if (cloth->implicit_particle[l]) best[Find(parent, l)] = PetscMin(best[Find(parent, l)], local[l]);
     for (PetscInt l = 0; l < nl; l++) {
-      if (cloth->row[l] < 0) continue;
+      if (!cloth->implicit_particle[l]) continue;
       if (best[Find(parent, l)] < label[l]) {
         label[l] = best[Find(parent, l)];
         mine     = PETSC_TRUE;
@@ -187,16 +190,16 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count, PetscInt *larg
     if (changed) PetscCall(ClothExchangeLabels(cloth, label, local));
   }
   for (PetscInt l = 0; l < nl; l++)
-    if (cloth->row[l] >= 0 && label[l] == cloth->row[l]) roots++;
+    if (cloth->implicit_particle[l] && label[l] == cloth->row[l]) roots++;
   PetscCallMPI(MPIU_Allreduce(&roots, count, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
 
   /* sizes and crossings, gathered at each component's root row */
-  PetscCall(VecCreateMPI(PetscObjectComm((PetscObject)cloth), cloth->nimplicit_local, PETSC_DETERMINE, &size));
+  PetscCall(VecCreateMPI(PetscObjectComm((PetscObject)cloth), cloth->nrows_local, PETSC_DETERMINE, &size));
   PetscCall(VecDuplicate(size, &cross));
   for (PetscInt l = 0; l < nl; l++) {
     const PetscInt root = (PetscInt)label[l];
 
-    if (cloth->row[l] < 0) continue;
+    if (!cloth->implicit_particle[l]) continue;
     PetscCall(VecSetValue(size, root, 1.0, ADD_VALUES));
     if (boundary[l]) PetscCall(VecSetValue(cross, root, 1.0, ADD_VALUES));
   }

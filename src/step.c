@@ -8,12 +8,12 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   const PetscReal    h = cloth->dt;
   PetscScalar       *dv, *x, *v;
   const PetscScalar *f;
-  PetscInt           nimpl;
+  PetscInt           counts[2], total[2];
 
   PetscFunctionBegin;
   PetscCall(ClothComputeForces(cloth, cloth->X, cloth->V, cloth->F));
   if (cloth->integrator != CLOTH_EXPLICIT) PetscCall(ClothEvaluateCriterion(cloth));
-  else cloth->nimplicit_local = 0;
+  else cloth->nimplicit_local = cloth->nrows_local = 0;
 
   /* the explicit update for every particle: final for explicit ones, the initial guess for the rest */
   PetscCall(VecGetArrayRead(cloth->F, &f));
@@ -23,10 +23,12 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   PetscCall(VecRestoreArray(cloth->Kv, &dv));
   PetscCall(VecRestoreArrayRead(cloth->F, &f));
 
-  PetscCallMPI(MPIU_Allreduce(&cloth->nimplicit_local, &nimpl, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
-  cloth->stats.implicit_particles = nimpl;
-  if (nimpl) {
-    PetscCall(ClothSystemSolve(cloth, cloth->Kv));
+  counts[0] = cloth->nimplicit_local;
+  counts[1] = cloth->nrows_local;
+  PetscCallMPI(MPIU_Allreduce(counts, total, 2, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  cloth->stats.implicit_particles = total[0];
+  if (total[1]) PetscCall(ClothSystemSolve(cloth, cloth->Kv));
+  if (total[0]) {
     PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
   }
 

@@ -52,7 +52,7 @@ PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
    rows each spring adds into */
 static PetscErrorCode CreateMatrix(Cloth cloth)
 {
-  const PetscInt nl = cloth->nlocal, n = cloth->nimplicit_local;
+  const PetscInt nl = cloth->nlocal, n = cloth->nrows_local;
   PetscInt      *dnnz, *onnz, *dnnzu, *onnzu, *fill, rstart, nblk;
   PetscBool      inode_set, sbaij, aij;
 
@@ -148,7 +148,7 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(CLOTH_Assembly, cloth, 0, 0, 0));
   if (cloth->pattern_changed) PetscCall(CreateMatrix(cloth));
-  n   = cloth->nimplicit_local;
+  n   = cloth->nrows_local;
   val = cloth->blk_val;
   PetscCall(PetscArrayzero(val, 9 * cloth->blk_ptr[n]));
   PetscCall(VecGetOwnershipRange(cloth->b, &rstart, NULL));
