@@ -135,6 +135,13 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
   PetscCall(PetscOptionsBool("-hc_system_all_rows", "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)", "", cloth->all_rows, &cloth->all_rows, NULL));
+  {
+    const char *const modes[] = {"global", "local"};
+    PetscInt          mode    = cloth->local_solve;
+
+    PetscCall(PetscOptionsEList("-hc_subregion_solve", "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP", "", modes, 2, modes[mode], &mode, NULL));
+    cloth->local_solve = (PetscBool)mode;
+  }
   PetscCall(PetscOptionsEnum("-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)", "", ClothPartitioners, (PetscEnum)cloth->partitioner, (PetscEnum *)&cloth->partitioner, NULL));
   PetscOptionsEnd();
 
@@ -191,6 +198,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(VecDuplicate(cloth->F, &cloth->Kx));
   PetscCall(VecDuplicate(cloth->F, &cloth->Kv));
   PetscCall(PetscMalloc4(cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev, cloth->nlocal + cloth->nghost, &cloth->implicit_particle));
+  PetscCall(PetscCalloc1(cloth->nlocal, &cloth->crossing));
   for (PetscInt s = 0; s < cloth->springs.n; s++) cloth->implicit_prev[s] = PETSC_FALSE;
   if (cloth->integrator == CLOTH_IMPLICIT || cloth->integrator == CLOTH_HYBRID) PetscCall(ClothSystemCreateKSP(cloth));
   /* rank 0 keeps the whole mesh for the output file */
@@ -383,6 +391,8 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(PetscFree3(c->input_of_global, c->mass, c->pinned));
   PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));
   PetscCall(PetscFree4(c->kappa, c->row, c->implicit_prev, c->implicit_particle));
+  PetscCall(PetscFree(c->crossing));
+  PetscCall(ClothSubregionSolveDestroy(c));
   PetscCall(PetscFree(c->blk_ptr));
   PetscCall(PetscFree3(c->blk_col, c->slot, c->blk_val));
   PetscCall(PetscFree(c->pin_indices));

@@ -103,6 +103,11 @@ struct _p_Cloth {
   PetscInt   nrows_local;     /* owned rows of the system: the implicit particles, or every free one with -hc_system_rows all */
   PetscBool *implicit_particle; /* owned + ghosts: touches an implicit spring (pinned: never) */
   PetscBool  all_rows;
+  PetscBool *crossing;        /* owned: its subregion has particles on other ranks */
+  PetscBool  local_solve;     /* -hc_subregion_solve local */
+  KSP        ksp_local, ksp_cross;
+  Mat        A_local, A_cross;
+  Vec        b_local, x_local;
   Mat        A;
   Vec        b, dv, r;
   KSP        ksp;
@@ -153,6 +158,9 @@ PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *, PetscInt *, 
 /* the implicit system (system.c) */
 PETSC_INTERN PetscErrorCode ClothSystemCreateKSP(Cloth);
 PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec);
+PETSC_INTERN PetscErrorCode ClothSystemConfigureKSP(Cloth, KSP);
+PETSC_INTERN PetscErrorCode ClothSubregionSolve(Cloth);
+PETSC_INTERN PetscErrorCode ClothSubregionSolveDestroy(Cloth);
 
 /* integrators (step.c, rk4.c) */
 PETSC_INTERN PetscErrorCode ClothStepEuler(Cloth);

@@ -213,6 +213,12 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, PetscInt *count, PetscInt *larg
   PetscCall(VecGetArrayRead(cross, &cr));
   PetscCall(VecGetArrayRead(size, &sz));
   for (PetscInt i = 0; i < rhi - rlo; i++) ncross += sz[i] > 0 && cr[i] > 0;
+  /* a component whose root is on another rank crosses; one rooted here crosses if its count says so */
+  for (PetscInt l = 0; l < nl; l++) {
+    const PetscInt root = (PetscInt)label[l];
+
+    cloth->crossing[l] = (PetscBool)(cloth->implicit_particle[l] && (root < rlo || root >= rhi || cr[root - rlo] > 0));
+  }
   PetscCall(VecRestoreArrayRead(size, &sz));
   PetscCall(VecRestoreArrayRead(cross, &cr));
   PetscCallMPI(MPIU_Allreduce(&ncross, crossing, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));

@@ -58,19 +58,29 @@ PetscErrorCode ClothPartition(Cloth cloth, PetscInt global_of_input[], PetscInt 
   if (cloth->partitioner == CLOTH_PARTITION_DEFAULT) cloth->partitioner = size > 1 ? CLOTH_PARTITION_METIS : CLOTH_PARTITION_CONTIGUOUS;
   PetscCall(PetscMalloc1(mesh->np, &part));
   PetscCall(PetscCalloc2(size, &count, size + 1, &offset));
+  if (cloth->partitioner != CLOTH_PARTITION_CONTIGUOUS && size > 1) {
+    PetscInt empty = 0;
+
+    if (!rank) PetscCall(MetisParts(cloth, size, part));
+    PetscCallMPI(MPI_Bcast(part, (PetscMPIInt)mesh->np, MPIU_INT, 0, comm));
+    for (PetscInt p = 0; p < mesh->np; p++) count[part[p]]++;
+    for (PetscMPIInt r = 0; r < size; r++) empty += !count[r];
+    if (empty) {
+      /* METIS may leave parts empty on tiny graphs: fall back rather than idle a rank */
+      PetscCall(PetscPrintf(comm, "hycloth: %s left %" PetscInt_FMT " of %d ranks without particles; using -hc_partition contiguous\n", ClothPartitioners[cloth->partitioner], empty, size));
+      cloth->partitioner = CLOTH_PARTITION_CONTIGUOUS;
+    }
+    for (PetscMPIInt r = 0; r < size; r++) count[r] = 0;
+  }
   if (cloth->partitioner == CLOTH_PARTITION_CONTIGUOUS || size == 1) {
     for (PetscMPIInt r = 0, p = 0; r < size; r++) {
       PetscInt nr = mesh->np / size + (r < mesh->np % size);
 
       for (PetscInt k = 0; k < nr; k++) part[p++] = r;
     }
-  } else {
-    if (!rank) PetscCall(MetisParts(cloth, size, part));
-    PetscCallMPI(MPI_Bcast(part, (PetscMPIInt)mesh->np, MPIU_INT, 0, comm));
   }
   for (PetscInt p = 0; p < mesh->np; p++) count[part[p]]++;
   for (PetscMPIInt r = 0; r < size; r++) {
-    PetscCheck(count[r] > 0, comm, PETSC_ERR_USER_INPUT, "The %s partition left rank %d without particles; use -hc_partition contiguous or fewer ranks", ClothPartitioners[cloth->partitioner], r);
     offset[r + 1] = offset[r] + count[r];
     largest       = PetscMax(largest, count[r]);
   }

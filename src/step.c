@@ -27,10 +27,9 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   counts[1] = cloth->nrows_local;
   PetscCallMPI(MPIU_Allreduce(counts, total, 2, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   cloth->stats.implicit_particles = total[0];
+  /* the subregions first: a local solve needs to know which of them cross ranks */
+  if (total[0]) PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
   if (total[1]) PetscCall(ClothSystemSolve(cloth, cloth->Kv));
-  if (total[0]) {
-    PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
-  }
 
   PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));
   PetscCall(VecGetArray(cloth->X, &x));

@@ -15,36 +15,44 @@ static PetscErrorCode ConvergedTolerance(KSP ksp, PetscInt it, PetscReal rnorm, 
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
+/* The integrator's default solver, then the user's flags */
+PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
 {
   PC          pc;
   KSPNormType norm;
   void       *ctx;
 
   PetscFunctionBegin;
-  PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->ksp));
-  PetscCall(KSPGetPC(cloth->ksp, &pc));
+  PetscCall(KSPGetPC(ksp, &pc));
   if (cloth->integrator == CLOTH_HYBRID) {
     /* the paper: SOR sweeps from the explicit guess; the norm is computed so that -ksp_rtol
        holds and the iteration count is real (-ksp_norm_type none gives fixed sweeps) */
-    PetscCall(KSPSetType(cloth->ksp, KSPRICHARDSON));
-    PetscCall(KSPSetNormType(cloth->ksp, KSP_NORM_UNPRECONDITIONED));
+    PetscCall(KSPSetType(ksp, KSPRICHARDSON));
+    PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
     PetscCall(PCSetType(pc, PCSOR));
     PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_FORWARD_SWEEP));
-    PetscCall(KSPSetTolerances(cloth->ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 2000));
+    PetscCall(KSPSetTolerances(ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 2000));
   } else {
-    PetscCall(KSPSetType(cloth->ksp, KSPCG));
+    PetscCall(KSPSetType(ksp, KSPCG));
     PetscCall(PCSetType(pc, PCJACOBI));
-    PetscCall(KSPSetTolerances(cloth->ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
+    PetscCall(KSPSetTolerances(ksp, 1e-6, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
   }
-  PetscCall(KSPSetInitialGuessNonzero(cloth->ksp, cloth->explicit_guess));
-  PetscCall(KSPSetFromOptions(cloth->ksp));
+  PetscCall(KSPSetInitialGuessNonzero(ksp, cloth->explicit_guess));
+  PetscCall(KSPSetFromOptions(ksp));
   /* a norm is computed: honour the tolerance; -ksp_norm_type none keeps fixed sweeps */
-  PetscCall(KSPGetNormType(cloth->ksp, &norm));
+  PetscCall(KSPGetNormType(ksp, &norm));
   if (norm != KSP_NORM_NONE) {
     PetscCall(KSPConvergedDefaultCreate(&ctx));
-    PetscCall(KSPSetConvergenceTest(cloth->ksp, ConvergedTolerance, ctx, KSPConvergedDefaultDestroy));
+    PetscCall(KSPSetConvergenceTest(ksp, ConvergedTolerance, ctx, KSPConvergedDefaultDestroy));
   }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSystemCreateKSP(Cloth cloth)
+{
+  PetscFunctionBegin;
+  PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->ksp));
+  PetscCall(ClothSystemConfigureKSP(cloth, cloth->ksp));
   PetscFunctionReturn(0);
 }
 
@@ -227,9 +235,14 @@ PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
   PetscCall(VecRestoreArray(cloth->dv, &guess));
 
   PetscCall(PetscLogEventBegin(CLOTH_Solve, cloth, 0, 0, 0));
-  PetscCall(KSPSolve(cloth->ksp, cloth->b, cloth->dv));
-  PetscCall(KSPGetIterationNumber(cloth->ksp, &cloth->stats.ksp_iterations));
-  PetscCall(KSPGetConvergedReason(cloth->ksp, &reason));
+  if (cloth->local_solve) {
+    PetscCall(ClothSubregionSolve(cloth));
+    reason = cloth->stats.ksp_reason;
+  } else {
+    PetscCall(KSPSolve(cloth->ksp, cloth->b, cloth->dv));
+    PetscCall(KSPGetIterationNumber(cloth->ksp, &cloth->stats.ksp_iterations));
+    PetscCall(KSPGetConvergedReason(cloth->ksp, &reason));
+  }
   /* the true residual, whatever norm the KSP used (none, for fixed SOR sweeps) */
   PetscCall(MatMult(cloth->A, cloth->dv, cloth->r));
   PetscCall(VecAYPX(cloth->r, -1.0, cloth->b));

@@ -60,3 +60,15 @@ def test_more_ranks_than_particles_is_a_clear_error(tmp_path):
     assert proc.returncode != 0
     assert "4 particles cannot be shared by 5 ranks" in proc.stdout + proc.stderr
     assert not (tmp_path / "x.h5").exists()
+
+
+@pytest.mark.parametrize("ranks", [1, 2, 3])
+def test_local_subregion_solve_agrees_with_global(tmp_path, ranks):
+    # a heavy cloth at a small step: a few implicit subregions along the border, some inside one rank
+    args = CLOTH + ["-hc_density", "2", "-hc_dt", "1.5e-3", "-hc_nx", "24", "-hc_ny", "24"]
+    ref = run(tmp_path, "global", args + ["-hc_subregion_solve", "global"], 1)
+    f = run(tmp_path, "local", args + ["-hc_subregion_solve", "local"], ranks)
+    s = f["stats"][:]
+    assert s["subregions"].max() > 1 and s["implicit_particles"].max() < 24 * 24 / 2
+    assert np.max(np.abs(f["steps/000050/position"][:] - ref["steps/000050/position"][:])) < 1e-9
+    assert np.all(s["ksp_reason"] > 0) and np.all(s["ksp_residual"] < 1e-10)
