@@ -44,8 +44,8 @@ typedef struct {
   PetscReal          wall_seconds; /* wall time of this step */
 } ClothStats;
 
-/* before PetscInitialize: every -options_file_yaml file opens and is valid YAML (0), or says why (1) */
-PETSC_EXTERN int            ClothCheckSceneFiles(int, char **);
+/* after MPI_Init, before PetscInitialize: every -options_file_yaml file opens and is valid YAML (0), or rank 0 says why (1) */
+PETSC_EXTERN int            ClothCheckSceneFiles(MPI_Comm, int, char **);
 
 PETSC_EXTERN PetscErrorCode ClothInitializePackage(void);
 PETSC_EXTERN PetscErrorCode ClothFinalizePackage(void);

@@ -7,7 +7,12 @@ int main(int argc, char **argv)
 {
   Cloth cloth;
 
-  if (ClothCheckSceneFiles(argc, argv)) return 1;
+  /* MPI first, so that a broken scene file is reported once and every rank exits cleanly */
+  MPI_Init(&argc, &argv);
+  if (ClothCheckSceneFiles(MPI_COMM_WORLD, argc, argv)) {
+    MPI_Finalize();
+    return 1;
+  }
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
   PetscCall(ClothCreate(PETSC_COMM_WORLD, &cloth));
   PetscCall(ClothSetFromOptions(cloth));
@@ -15,5 +20,6 @@ int main(int argc, char **argv)
   PetscCall(ClothRun(cloth));
   PetscCall(ClothDestroy(&cloth));
   PetscCall(PetscFinalize());
+  MPI_Finalize(); /* PETSc leaves MPI to whoever started it */
   return 0;
 }

@@ -4,14 +4,6 @@
 #include <hycloth.h>
 #include <yaml.h>
 #include <errno.h>
-#include <stdlib.h>
-
-/* Before MPI is up: print on the first rank only (Open MPI's launcher sets this variable) */
-static int FirstRank(void)
-{
-  const char *r = getenv("OMPI_COMM_WORLD_RANK");
-  return !r || !strcmp(r, "0");
-}
 
 static int CheckFile(const char *path)
 {
@@ -21,7 +13,7 @@ static int CheckFile(const char *path)
   int           ok = 1, done = 0;
 
   if (!fp) {
-    if (FirstRank()) fprintf(stderr, "hycloth: -options_file_yaml %s: cannot open the scene file: %s\n", path, strerror(errno));
+    fprintf(stderr, "hycloth: -options_file_yaml %s: cannot open the scene file: %s\n", path, strerror(errno));
     return 1;
   }
   yaml_parser_initialize(&parser);
@@ -33,7 +25,7 @@ static int CheckFile(const char *path)
       yaml_event_delete(&event);
     }
   }
-  if (!ok && FirstRank()) fprintf(stderr, "hycloth: -options_file_yaml %s: not valid YAML: %s at line %lu, column %lu\n", path, parser.problem ? parser.problem : "parse error", (unsigned long)parser.problem_mark.line + 1, (unsigned long)parser.problem_mark.column + 1);
+  if (!ok) fprintf(stderr, "hycloth: -options_file_yaml %s: not valid YAML: %s at line %lu, column %lu\n", path, parser.problem ? parser.problem : "parse error", (unsigned long)parser.problem_mark.line + 1, (unsigned long)parser.problem_mark.column + 1);
   yaml_parser_delete(&parser);
   fclose(fp);
   return !ok;
@@ -41,19 +33,23 @@ static int CheckFile(const char *path)
 
 /*@C
   ClothCheckSceneFiles - checks that every -options_file_yaml file in the arguments opens and is
-  valid YAML; call it before PetscInitialize. Returns 0 when all are, 1 (after printing why) when not.
+  valid YAML; call it after MPI_Init and before PetscInitialize. Rank 0 reads the files and says
+  what is wrong; every rank gets 0 when all are good, 1 when not.
 @*/
-int ClothCheckSceneFiles(int argc, char **argv)
+int ClothCheckSceneFiles(MPI_Comm comm, int argc, char **argv)
 {
-  int bad = 0;
+  int bad = 0, rank;
 
-  for (int i = 1; i < argc; i++)
+  MPI_Comm_rank(comm, &rank);
+  for (int i = 1; !rank && i < argc; i++)
     if (!strcmp(argv[i], "-options_file_yaml")) {
       if (i + 1 >= argc) {
-        if (FirstRank()) fprintf(stderr, "hycloth: -options_file_yaml needs a file name\n");
-        return 1;
+        fprintf(stderr, "hycloth: -options_file_yaml needs a file name\n");
+        bad = 1;
+        break;
       }
       bad |= CheckFile(argv[++i]);
     }
+  MPI_Bcast(&bad, 1, MPI_INT, 0, comm);
   return bad;
 }
