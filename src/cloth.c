@@ -142,6 +142,13 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
     PetscCall(PetscOptionsEList("-hc_subregion_solve", "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP", "", modes, 2, modes[mode], &mode, NULL));
     cloth->local_solve = (PetscBool)mode;
   }
+  {
+    const char *const modes[] = {"redundant", "reverse"};
+    PetscInt          mode    = cloth->reverse_forces;
+
+    PetscCall(PetscOptionsEList("-hc_ghost_forces", "Springs across ranks: computed on both ranks (redundant), or once and the ghost share added back (reverse)", "", modes, 2, modes[mode], &mode, NULL));
+    cloth->reverse_forces = (PetscBool)mode;
+  }
   PetscCall(PetscOptionsEnum("-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)", "", ClothPartitioners, (PetscEnum)cloth->partitioner, (PetscEnum *)&cloth->partitioner, NULL));
   PetscOptionsEnd();
 

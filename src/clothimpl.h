@@ -103,6 +103,7 @@ struct _p_Cloth {
   PetscInt   nrows_local;     /* owned rows of the system: the implicit particles, or every free one with -hc_system_rows all */
   PetscBool *implicit_particle; /* owned + ghosts: touches an implicit spring (pinned: never) */
   PetscBool  all_rows;
+  PetscBool  reverse_forces; /* -hc_ghost_forces reverse */
   PetscBool *crossing;        /* owned: its subregion has particles on other ranks */
   PetscBool  local_solve;     /* -hc_subregion_solve local */
   KSP        ksp_local, ksp_cross;

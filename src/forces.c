@@ -1,13 +1,17 @@
 /* Forces on owned particles (springs, then the scene's effects) and the energies */
 #include "clothimpl.h"
 
-/* F = f(X, V) on owned particles. Updates the ghosts of X and V first. */
+/* F = f(X, V) on owned particles. Updates the ghosts of X and V first.
+   -hc_ghost_forces redundant (default): every spring with an owned end is computed, and a spring
+   that crosses ranks is computed on both; each rank adds only to its own ends, no communication.
+   reverse: each spring is computed once, by the rank of its first end, which adds to both ends;
+   the ghosts' shares are then added to their owners (reverse scatter-add). */
 PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
 {
-  Vec                Xl, Vl;
+  Vec                Xl, Vl, Fl;
   const PetscScalar *x, *v;
   PetscScalar       *f;
-  const PetscInt     nl = cloth->nlocal;
+  const PetscInt     nl = cloth->nlocal, nt = cloth->reverse_forces ? nl + cloth->nghost : nl;
 
   PetscFunctionBegin;
   PetscCall(ClothGhostUpdate(cloth, X));
@@ -15,28 +19,37 @@ PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
   PetscCall(PetscLogEventBegin(CLOTH_Forces, cloth, 0, 0, 0));
   PetscCall(VecGhostGetLocalForm(X, &Xl));
   PetscCall(VecGhostGetLocalForm(V, &Vl));
+  PetscCall(VecGhostGetLocalForm(F, &Fl));
   PetscCall(VecGetArrayRead(Xl, &x));
   PetscCall(VecGetArrayRead(Vl, &v));
-  PetscCall(VecGetArray(F, &f));
-  for (PetscInt i = 0; i < 3 * nl; i++) f[i] = 0;
+  PetscCall(VecGetArray(Fl, &f));
+  for (PetscInt i = 0; i < 3 * (nl + cloth->nghost); i++) f[i] = 0;
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
     PetscReal      fa[3];
 
+    if (cloth->reverse_forces && a >= nl) continue; /* the other rank computes it */
     ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]], fa, NULL, NULL);
-    if (a < nl)
+    if (a < nt)
       for (PetscInt c = 0; c < 3; c++) f[3 * a + c] += fa[c];
-    if (b < nl)
+    if (b < nt)
       for (PetscInt c = 0; c < 3; c++) f[3 * b + c] -= fa[c];
   }
   PetscCall(ClothEffectsAddForces(cloth, x, v, f));
-  PetscCall(VecRestoreArray(F, &f));
+  PetscCall(VecRestoreArray(Fl, &f));
   PetscCall(VecRestoreArrayRead(Vl, &v));
   PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(F, &Fl));
   PetscCall(VecGhostRestoreLocalForm(V, &Vl));
   PetscCall(VecGhostRestoreLocalForm(X, &Xl));
   PetscCall(PetscLogEventEnd(CLOTH_Forces, cloth, 0, 0, 0));
   PetscCall(PetscLogFlops(40.0 * cloth->springs.n));
+  if (cloth->reverse_forces) {
+    PetscCall(PetscLogEventBegin(CLOTH_Ghost, cloth, 0, 0, 0));
+    PetscCall(VecGhostUpdateBegin(F, ADD_VALUES, SCATTER_REVERSE));
+    PetscCall(VecGhostUpdateEnd(F, ADD_VALUES, SCATTER_REVERSE));
+    PetscCall(PetscLogEventEnd(CLOTH_Ghost, cloth, 0, 0, 0));
+  }
   PetscFunctionReturn(0);
 }
 

@@ -72,3 +72,12 @@ def test_local_subregion_solve_agrees_with_global(tmp_path, ranks):
     assert s["subregions"].max() > 1 and s["implicit_particles"].max() < 24 * 24 / 2
     assert np.max(np.abs(f["steps/000050/position"][:] - ref["steps/000050/position"][:])) < 1e-9
     assert np.all(s["ksp_reason"] > 0) and np.all(s["ksp_residual"] < 1e-10)
+
+
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_reverse_scatter_forces_agree_with_redundant(tmp_path, ranks):
+    args = CLOTH + ["-hc_integrator", "explicit", "-hc_dt", "2e-4"]
+    redundant = run(tmp_path, "redundant", args + ["-hc_ghost_forces", "redundant"], ranks)
+    reverse = run(tmp_path, "reverse", args + ["-hc_ghost_forces", "reverse"], ranks)
+    # the same sums in another order: round-off only
+    assert np.max(np.abs(reverse["steps/000050/position"][:] - redundant["steps/000050/position"][:])) < 1e-12
