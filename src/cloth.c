@@ -65,6 +65,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->output_every    = 20;
   c->ksp_fail_error  = PETSC_TRUE;
   c->explicit_guess  = PETSC_TRUE;
+  c->aij_fill        = PETSC_TRUE;
   PetscCall(PetscStrncpy(c->output, "hycloth.h5", sizeof(c->output)));
   PetscCall(PetscStrncpy(c->pin_names, "top_left,top_right", sizeof(c->pin_names)));
   *cloth = c;
@@ -134,6 +135,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscCall(PetscOptionsBool("-hc_aij_fill", "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", "", cloth->aij_fill, &cloth->aij_fill, NULL));
   PetscCall(PetscOptionsBool("-hc_system_all_rows", "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)", "", cloth->all_rows, &cloth->all_rows, NULL));
   {
     const char *const modes[] = {"global", "local"};
@@ -399,6 +401,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));
   PetscCall(PetscFree4(c->kappa, c->row, c->implicit_prev, c->implicit_particle));
   PetscCall(PetscFree(c->crossing));
+  PetscCall(PetscFree(c->aij_pos));
   PetscCall(ClothSubregionSolveDestroy(c));
   PetscCall(PetscFree(c->blk_ptr));
   PetscCall(PetscFree3(c->blk_col, c->slot, c->blk_val));

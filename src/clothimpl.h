@@ -116,6 +116,9 @@ struct _p_Cloth {
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
   PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
   PetscScalar *blk_val;
+  PetscInt    *aij_pos;  /* where each block value lives in the AIJ arrays (aijfill.c) */
+  PetscBool    aij_fill;   /* -hc_aij_fill: refill AIJ values in place */
+  PetscBool    aij_mapped; /* aij_pos is valid for the current matrix */
   PetscBool *implicit_prev; /* verdict of the step the matrix was built for */
 
   /* effects built from the scene */
@@ -160,6 +163,8 @@ PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *, PetscInt *, 
 PETSC_INTERN PetscErrorCode ClothSystemCreateKSP(Cloth);
 PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec);
 PETSC_INTERN PetscErrorCode ClothSystemConfigureKSP(Cloth, KSP);
+PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
+PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothSubregionSolve(Cloth);
 PETSC_INTERN PetscErrorCode ClothSubregionSolveDestroy(Cloth);
 

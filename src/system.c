@@ -71,6 +71,8 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(VecDestroy(&cloth->r));
   PetscCall(PetscFree(cloth->blk_ptr));
   PetscCall(PetscFree3(cloth->blk_col, cloth->slot, cloth->blk_val));
+  PetscCall(PetscFree(cloth->aij_pos));
+  cloth->aij_mapped = PETSC_FALSE;
   PetscCall(PetscCalloc5(n, &dnnz, n, &onnz, n, &dnnzu, n, &onnzu, n, &fill));
   PetscCallMPI(MPI_Scan(&n, &rstart, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   rstart -= n;
@@ -152,6 +154,7 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   const PetscScalar *x, *v;
   PetscScalar       *b, *val;
   PetscInt           rstart, n;
+  PetscBool          filled;
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(CLOTH_Assembly, cloth, 0, 0, 0));
@@ -200,13 +203,17 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscCall(VecRestoreArrayRead(Xl, &x));
   PetscCall(VecGhostRestoreLocalForm(cloth->V, &Vl));
   PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
-  for (PetscInt k = 0; k < n; k++) {
-    const PetscInt r = rstart + k, len = cloth->blk_ptr[k + 1] - cloth->blk_ptr[k];
+  PetscCall(ClothAIJFill(cloth, &filled));
+  if (!filled) {
+    for (PetscInt k = 0; k < n; k++) {
+      const PetscInt r = rstart + k, len = cloth->blk_ptr[k + 1] - cloth->blk_ptr[k];
 
-    PetscCall(MatSetValuesBlocked(cloth->A, 1, &r, len, &cloth->blk_col[cloth->blk_ptr[k]], &val[9 * cloth->blk_ptr[k]], INSERT_VALUES));
+      PetscCall(MatSetValuesBlocked(cloth->A, 1, &r, len, &cloth->blk_col[cloth->blk_ptr[k]], &val[9 * cloth->blk_ptr[k]], INSERT_VALUES));
+    }
+    PetscCall(MatAssemblyBegin(cloth->A, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(cloth->A, MAT_FINAL_ASSEMBLY));
+    if (cloth->pattern_changed && cloth->aij_fill) PetscCall(ClothAIJMapCreate(cloth));
   }
-  PetscCall(MatAssemblyBegin(cloth->A, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatAssemblyEnd(cloth->A, MAT_FINAL_ASSEMBLY));
   PetscCall(PetscLogEventEnd(CLOTH_Assembly, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }
