@@ -1,0 +1,174 @@
+"""Strong and weak scaling of hycloth: implicit + CG and hybrid + SOR, time split by event.
+
+A benchmark, not a test. Every run is the hanging cloth with a fixed spacing of 1 cm (so a
+particle's mass, and the criterion's verdicts, do not change with the size), -hc_dt 2e-4, a few
+steps. The time per step is the median of the steps after the first (the first one builds the
+matrix); the split by event comes from -log_view (the python format), the slowest rank's time.
+Writes docs/scaling.csv, docs/scaling.png and docs/scaling.md.
+"""
+import argparse
+import csv
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import h5py
+
+REPO = Path(__file__).resolve().parent.parent
+HYCLOTH = REPO / "build" / "hycloth"
+DOCS = REPO / "docs"
+EVENTS = ["ClothForces", "ClothCriterion", "ClothSubregions", "ClothAssembly", "ClothSolve", "ClothGhostExch", "ClothOutput"]
+METHODS = {"implicit+CG": ["-hc_integrator", "implicit"], "hybrid+SOR": ["-hc_integrator", "hybrid"]}
+
+
+def run(n, ranks, method, steps, work):
+    tag = f"{method}-{n}-{ranks}".replace("+", "_")
+    out, log = work / f"{tag}.h5", work / f"{tag}.py"
+    spacing = 0.01
+    cmd = ["mpiexec", "-n", str(ranks), str(HYCLOTH), "-hc_nx", str(n), "-hc_ny", str(n),
+           "-hc_width", str(spacing * (n - 1)), "-hc_height", str(spacing * (n - 1)), "-hc_dt", "2e-4",
+           "-hc_steps", str(steps), "-hc_output", str(out), "-hc_output_every", str(steps),
+           "-hc_ksp_fail", "warn", "-log_view", f":{log}:ascii_info_detail"] + METHODS[method]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=work)
+    with h5py.File(out, "r") as f:
+        s = f["stats"][:]
+        row = {"particles": n * n, "grid": n, "ranks": ranks, "method": method, "steps": steps,
+               "edge_cut": int(f.attrs["edge_cut"]), "load_imbalance": float(f.attrs["load_imbalance"]),
+               "implicit_fraction": float(s["implicit_particles"].mean() / (n * n)),
+               "ksp_iterations": float(s["ksp_iterations"][1:].mean()),
+               "seconds_per_step": statistics.median(s["wall_seconds"][1:])}
+    scope = {}
+    exec(log.read_text(), scope)  # PETSc writes its log as Python assignments
+    stage = scope["Stages"]["Main Stage"]
+    for e in EVENTS + ["ClothStep"]:
+        row[e] = max(stage[e][r]["time"] for r in range(ranks)) if e in stage else 0.0
+    out.unlink()
+    print(f"{method:12} {n:5}^2 on {ranks} rank(s): {row['seconds_per_step']:.4f} s/step, "
+          f"implicit {100 * row['implicit_fraction']:.1f}%, KSP {row['ksp_iterations']:.1f}", flush=True)
+    return row
+
+
+def plot(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    for kind, ax in zip(("strong", "weak"), axes[:2]):
+        for method in METHODS:
+            sel = sorted((r for r in rows if r["study"] == kind and r["method"] == method), key=lambda r: r["ranks"])
+            if sel:
+                ax.plot([r["ranks"] for r in sel], [r["seconds_per_step"] for r in sel], "o-", label=method)
+        ax.set_xlabel("MPI ranks (2 cores: 4 ranks oversubscribed)")
+        ax.set_ylabel("seconds per step")
+        ax.set_xticks([1, 2, 4])
+        ax.set_title(f"{kind} scaling")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    strong = sorted((r for r in rows if r["study"] == "strong"), key=lambda r: (r["method"], r["ranks"]))
+    labels = [f"{r['method']}\n{r['ranks']} rk" for r in strong]
+    bottom = [0.0] * len(strong)
+    for e in EVENTS:
+        share = [r[e] / r["steps"] for r in strong]
+        axes[2].bar(labels, share, bottom=bottom, label=e.replace("Cloth", ""))
+        bottom = [b + s for b, s in zip(bottom, share)]
+    axes[2].set_ylabel("seconds per step (all steps, slowest rank)")
+    axes[2].set_title("strong scaling: time by event")
+    axes[2].legend(fontsize=7)
+    axes[2].tick_params(axis="x", labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def write_markdown(rows, path, args):
+    def table(kind):
+        lines = ["| method | grid | particles | ranks | s/step | efficiency | implicit | KSP its | edge cut | imbalance | "
+                 + " | ".join(e.replace("Cloth", "") for e in EVENTS) + " |",
+                 "|---" * (10 + len(EVENTS)) + "|"]
+        for method in METHODS:
+            sel = sorted((r for r in rows if r["study"] == kind and r["method"] == method), key=lambda r: r["ranks"])
+            if not sel:
+                continue
+            base = sel[0]
+            for r in sel:
+                ideal = base["seconds_per_step"] / r["ranks"] if kind == "strong" else base["seconds_per_step"]
+                eff = ideal / r["seconds_per_step"]
+                split = " | ".join(f"{100 * r[e] / r['ClothStep']:.0f}%" if r["ClothStep"] else "-" for e in EVENTS)
+                lines.append(f"| {method} | {r['grid']}x{r['grid']} | {r['particles']} | {r['ranks']} | {r['seconds_per_step']:.4f} | "
+                             f"{eff:.2f} | {100 * r['implicit_fraction']:.1f}% | {r['ksp_iterations']:.1f} | {r['edge_cut']} | "
+                             f"{r['load_imbalance']:.3f} | {split} |")
+        return "\n".join(lines)
+
+    text = f"""# Scaling
+
+Made by `scripts/scaling{' ' + ' '.join(sys.argv[1:]) if sys.argv[1:] else ''}` on this machine (2 cores): do not edit by hand.
+
+Every run is the hanging cloth with 1 cm spacing (so a particle's mass, and with it the
+criterion's verdicts, are the same at every size), `-hc_dt 2e-4`, {args.steps} steps, METIS
+partitioning on more than one rank. Seconds per step is the median over the steps after the
+first (which builds the matrix). Efficiency is the 1-rank time over (ranks x time) for strong
+scaling and the 1-rank time over the time for weak scaling. The event columns are the share of
+the step time (all steps, slowest rank) spent in each `-log_view` event; the rest is the
+energies, the update and the KSP's own reductions.
+
+**4 ranks run on 2 cores** (oversubscribed, `--oversubscribe`): they time-share the cores, so
+their numbers say how the code behaves with more parts, not how it would scale on 4 cores.
+
+## Strong scaling ({args.strong}x{args.strong} particles)
+
+{table('strong')}
+
+## Weak scaling (about {args.weak_per_rank} particles per rank)
+
+{table('weak')}
+
+![scaling](scaling.png)
+
+How subregions that cross ranks are solved: in the default `-hc_subregion_solve global` every
+implicit row is in one parallel KSP; PETSc's SOR is then block Jacobi across ranks (SOR inside
+each rank's rows), so the more ranks, the weaker the SOR sweep and the more iterations it needs
+to a given tolerance. With `-hc_subregion_solve local`, a subregion entirely inside one rank is
+solved there with no communication, and the crossing ones by one parallel KSP over their rows
+only. See docs/distributed.md.
+"""
+    path.write_text(text)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--strong", type=int, default=1000, help="grid side of the strong-scaling cloth (default 1000)")
+    p.add_argument("--weak-per-rank", type=int, default=250000, help="particles per rank in weak scaling (default 250000)")
+    p.add_argument("--steps", type=int, default=6, help="steps per run (default 6)")
+    p.add_argument("--ranks", type=int, nargs="+", default=[1, 2, 4])
+    p.add_argument("--quick", action="store_true", help="small sizes, for a try-out: --strong 200 --weak-per-rank 10000")
+    p.add_argument("--out", type=Path, default=DOCS, help="where the CSV, PNG and Markdown go (default docs/)")
+    args = p.parse_args()
+    if args.quick:
+        args.strong, args.weak_per_rank = 200, 10000
+    os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    os.environ.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for method in METHODS:
+            for ranks in args.ranks:
+                rows.append(dict(run(args.strong, ranks, method, args.steps, work), study="strong"))
+            for ranks in args.ranks:
+                n = int(round((args.weak_per_rank * ranks) ** 0.5))
+                rows.append(dict(run(n, ranks, method, args.steps, work), study="weak"))
+    args.out.mkdir(parents=True, exist_ok=True)
+    with open(args.out / "scaling.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    plot(rows, args.out / "scaling.png")
+    write_markdown(rows, args.out / "scaling.md", args)
+    print(f"wrote {args.out / 'scaling.csv'}, {args.out / 'scaling.png'}, {args.out / 'scaling.md'}")
+
+
+if __name__ == "__main__":
+    main()
