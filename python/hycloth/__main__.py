@@ -1,0 +1,168 @@
+"""python -m hycloth: pictures and summaries of a run's output file (no MPI needed).
+
+    python -m hycloth render run.h5 -o frame.png [--step K] [--color strain|implicit|rank|plain]
+    python -m hycloth render run.h5 --movie run.gif [--every N] [--fps F]
+    python -m hycloth plot run.h5 -o stats.png
+    python -m hycloth info run.h5"""
+import argparse
+import os
+import sys
+
+PROG = "python -m hycloth"
+EXAMPLES = """examples:
+  python -m hycloth render run.h5 -o frame.png                 the last step, coloured by strain
+  python -m hycloth render run.h5 -o f.png --step 100 --color plain
+  python -m hycloth render run.h5 --movie run.gif --every 2    every other output step
+  python -m hycloth plot run.h5 -o stats.png                   energy, implicit share, KSP iterations
+  python -m hycloth info run.h5
+Each command has its own --help."""
+
+
+class CommandError(Exception):
+    """A problem with an argument or a file, reported as one line naming it."""
+
+
+def size_argument(text):
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not WIDTHxHEIGHT in pixels, e.g. 1024x768") from None
+    if not (16 <= width <= 8192 and 16 <= height <= 8192):
+        raise argparse.ArgumentTypeError(f"'{text}': width and height must be 16 to 8192 pixels")
+    return width, height
+
+
+def positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"'{text}' must be at least 1")
+    return value
+
+
+def writable(option, path):
+    """The output path, if its directory exists (else a CommandError naming the option)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise CommandError(f"{option} {path}: directory {directory} does not exist")
+    return path
+
+
+def open_results(path, allow_incomplete):
+    import hycloth
+
+    try:
+        return hycloth.open(path, allow_incomplete=allow_incomplete)
+    except hycloth.ResultsError as e:
+        hint = "" if allow_incomplete or "did not finish" not in str(e) else " (or pass --incomplete)"
+        raise CommandError(f"{e}{hint}") from None
+    except FileNotFoundError as e:
+        raise CommandError(str(e)) from None
+
+
+def command_render(args):
+    from . import render
+    from .results import ResultsError
+
+    if args.output is None and args.movie is None:
+        raise CommandError("say where to draw: -o frame.png, --movie run.gif, or both")
+    output = writable("-o", args.output) if args.output else None
+    movie = writable("--movie", args.movie) if args.movie else None
+    if output and not output.lower().endswith(".png"):
+        raise CommandError(f"-o {output}: the frame is written as PNG; name it .png")
+    with open_results(args.file, args.incomplete) as results:
+        try:
+            if output:
+                step = results.resolve_step(args.step)
+                render.render_png(results, output, step, args.color, args.size, args.dpi)
+                print(f"Wrote {output} (step {step})")
+            if movie:
+                frames = render.render_movie(results, movie, args.color, args.every, args.fps, args.size, args.dpi)
+                print(f"Wrote {movie} ({frames} frames)")
+        except ResultsError as e:
+            if "has no output step" in str(e):
+                raise CommandError(f"--step {args.step}: {e}") from None
+            raise CommandError(f"--color {args.color}: {e}" if "colouring" in str(e) else str(e)) from None
+        except (RuntimeError, ValueError) as e:
+            raise CommandError(str(e)) from None
+
+
+def command_plot(args):
+    from . import plot
+    from .results import ResultsError
+
+    output = writable("-o", args.output)
+    with open_results(args.file, args.incomplete) as results:
+        try:
+            steps = plot.plot_stats(results, output, args.size, args.dpi)
+        except ResultsError as e:
+            raise CommandError(str(e)) from None
+    print(f"Wrote {output} ({steps} steps)")
+
+
+def command_info(args):
+    with open_results(args.file, True) as results:
+        print(results.summary())
+
+
+def parser():
+    top = argparse.ArgumentParser(
+        prog=PROG, description="Pictures and summaries of a hycloth run's HDF5 output (docs/python.md).",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = top.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    render = commands.add_parser(
+        "render", help="draw the cloth of an output step as a PNG, or every step as a movie",
+        description="Draw the cloth as lit quads in 3D, with its pinned particles and the scene's colliders. "
+                    "Colouring by rank or implicit needs per-step datasets the writer does not store yet.")
+    render.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
+    render.add_argument("-o", "--output", metavar="FRAME.png", help="the frame, as PNG")
+    render.add_argument("--step", type=int, default=None, metavar="K",
+                        help="output step to draw (default: the last; -1 is the last)")
+    render.add_argument("--color", "--colour", choices=("strain", "implicit", "rank", "plain"), default="strain",
+                        help="face colour: strain of its structural springs (default), implicit/explicit, "
+                             "owning rank, or plain")
+    render.add_argument("--movie", metavar="OUT.gif|OUT.mp4",
+                        help="every output step as an animated GIF (Pillow) or a video (ffmpeg on PATH)")
+    render.add_argument("--every", type=positive_int, default=1, metavar="N",
+                        help="movie: every N-th output step (and the last); default 1")
+    render.add_argument("--fps", type=positive_int, default=10, help="movie: frames per second; default 10")
+    render.add_argument("--size", type=size_argument, default=(1024, 768), metavar="WxH",
+                        help="picture size in pixels; default 1024x768")
+    render.add_argument("--dpi", type=positive_int, default=100, help="dots per inch (text size); default 100")
+    render.add_argument("--incomplete", action="store_true", help="draw a file whose run did not finish")
+    render.set_defaults(run=command_render)
+
+    plot = commands.add_parser(
+        "plot", help="plot energy, implicit fraction and KSP iterations against time",
+        description="Plot the /stats table: energies, the share of free particles that are implicit, and the "
+                    "KSP iterations of each step, against time.")
+    plot.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
+    plot.add_argument("-o", "--output", metavar="STATS.png", required=True, help="the plot, as PNG")
+    plot.add_argument("--size", type=size_argument, default=(1000, 900), metavar="WxH",
+                      help="picture size in pixels; default 1000x900")
+    plot.add_argument("--dpi", type=positive_int, default=100, help="dots per inch (text size); default 100")
+    plot.add_argument("--incomplete", action="store_true", help="plot a file whose run did not finish")
+    plot.set_defaults(run=command_plot)
+
+    info = commands.add_parser("info", help="print a summary of an output file",
+                               description="Print the size, integrator, steps and a few statistics of a run.")
+    info.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
+    info.set_defaults(run=command_info)
+    return top
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        args.run(args)
+    except CommandError as e:
+        print(f"{PROG} {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,262 @@
+# cython: language_level=3
+"""The C library's API, one call each, for hycloth.cloth.Cloth to build on.
+
+PETSc objects the library owns (the state vectors, the KSP, the matrix) come back as petsc4py
+objects that hold their own reference, so they stay valid as long as Python holds them; the
+caller destroys them when the cloth goes (petsc4py would otherwise defer it). PETSc itself is
+started by importing petsc4py: the library never calls PetscInitialize."""
+
+from cpython.exc cimport PyErr_Occurred
+from petsc4py.PETSc cimport (MPI_Comm, PetscObject, PetscVec, PetscKSP, PetscMat, PetscViewer,
+                             Vec, KSP, Mat, GetComm)
+from petsc4py import PETSc
+
+cdef extern from "petsc.h" nogil:
+    ctypedef int PetscErrorCode
+    ctypedef int PetscInt
+    ctypedef double PetscReal
+    ctypedef enum PetscBool:
+        PETSC_FALSE
+        PETSC_TRUE
+    ctypedef struct _n_PetscOptions
+    ctypedef _n_PetscOptions *PetscOptions
+    PetscErrorCode PetscObjectReference(PetscObject)
+    PetscErrorCode PetscErrorMessage(int, const char **, char **)
+    PetscErrorCode PetscOptionsCreate(PetscOptions *)
+    PetscErrorCode PetscOptionsDestroy(PetscOptions *)
+    PetscErrorCode PetscOptionsInsertFileYAML(MPI_Comm, PetscOptions, const char *, PetscBool)
+    PetscErrorCode PetscOptionsLeftGet(PetscOptions, PetscInt *, char ***, char ***)
+    PetscErrorCode PetscOptionsLeftRestore(PetscOptions, PetscInt *, char ***, char ***)
+
+cdef extern from "hycloth.h" nogil:
+    ctypedef struct _p_Cloth
+    ctypedef _p_Cloth *CCloth "Cloth"
+    ctypedef enum ClothIntegrator:
+        CLOTH_EXPLICIT
+        CLOTH_RK4
+        CLOTH_IMPLICIT
+        CLOTH_HYBRID
+    const char **ClothIntegrators
+    ctypedef struct ClothStats:
+        PetscInt  step
+        PetscReal time
+        PetscReal kinetic_energy
+        PetscReal potential_energy
+        PetscInt  implicit_particles
+        PetscInt  subregions
+        PetscInt  largest_subregion
+        PetscInt  crossing_subregions
+        PetscInt  ksp_iterations
+        PetscReal ksp_residual
+        int       ksp_reason
+        PetscReal wall_seconds
+    int ClothCheckSceneFiles(MPI_Comm, int, char **)
+    PetscErrorCode ClothCreate(MPI_Comm, CCloth *)
+    PetscErrorCode ClothSetFromOptions(CCloth)
+    PetscErrorCode ClothSetUp(CCloth)
+    PetscErrorCode ClothStep(CCloth)
+    PetscErrorCode ClothRun(CCloth)
+    PetscErrorCode ClothView(CCloth, PetscViewer)
+    PetscErrorCode ClothDestroy(CCloth *)
+    PetscErrorCode ClothSetSteps(CCloth, PetscInt)
+    PetscErrorCode ClothGetIntegrator(CCloth, ClothIntegrator *)
+    PetscErrorCode ClothGetTime(CCloth, PetscReal *, PetscInt *)
+    PetscErrorCode ClothGetStats(CCloth, ClothStats *)
+    PetscErrorCode ClothGetCounts(CCloth, PetscInt *, PetscInt *)
+    PetscErrorCode ClothGetKSP(CCloth, PetscKSP *)
+    PetscErrorCode ClothGetMatrix(CCloth, PetscMat *)
+    PetscErrorCode ClothGetPositions(CCloth, PetscVec *)
+    PetscErrorCode ClothRestorePositions(CCloth, PetscVec *)
+    PetscErrorCode ClothGetVelocities(CCloth, PetscVec *)
+    PetscErrorCode ClothRestoreVelocities(CCloth, PetscVec *)
+    PetscErrorCode ClothGetNaturalPositions(CCloth, PetscVec *)
+    PetscErrorCode ClothGetNaturalVelocities(CCloth, PetscVec *)
+
+# petsc4py's code for "a Python callback raised": the Python exception is still pending
+cdef enum:
+    PETSC_ERR_PYTHON = -1
+
+
+class Error(PETSc.Error):
+    """A PETSc error raised in the hycloth library, carrying PETSc's message (the one that
+    names the option or the step), not only the error code."""
+
+    def __init__(self, ierr, message):
+        PETSc.Error.__init__(self, ierr)
+        self.message = message
+
+    def __str__(self):
+        return f"{self.message} (PETSc error {self.ierr})" if self.message else PETSc.Error.__str__(self)
+
+    def __reduce__(self):
+        return (type(self), (self.ierr, self.message))
+
+
+# petsc4py 3.18 exports no CHKERR for cimport: this one raises, with PETSc's own message
+cdef int CHKERR(PetscErrorCode ierr) except -1:
+    cdef const char *text = NULL
+    cdef char *specific = NULL
+    if ierr == 0:
+        return 0
+    if ierr == PETSC_ERR_PYTHON and PyErr_Occurred():
+        return -1  # a Python monitor or PC raised: let its own exception through
+    PetscErrorMessage(ierr, &text, &specific)
+    message = (specific or text or b"").decode(errors="replace").strip()
+    raise Error(<int>ierr, message)
+
+
+cdef Vec borrowed_vec(PetscVec v):
+    """A petsc4py Vec on the library's Vec, holding its own reference"""
+    cdef Vec w = Vec()
+    w.vec = v
+    CHKERR(PetscObjectReference(<PetscObject>v))
+    return w
+
+
+cdef Vec owned_vec(PetscVec v):
+    """A petsc4py Vec that takes over a Vec the library created for the caller"""
+    cdef Vec w = Vec()
+    w.vec = v
+    return w
+
+
+def check_scene_file(path, comm=None):
+    """True on every rank if the YAML scene file opens and parses on rank 0; else False, after
+    rank 0 has printed why (file, line, problem) on stderr. Collective."""
+    cdef MPI_Comm ccomm = GetComm(comm if comm is not None else PETSc.COMM_WORLD, <MPI_Comm>NULL)
+    args = [b"hycloth", b"-options_file_yaml", str(path).encode()]
+    cdef char *argv[3]
+    for i in range(3):
+        argv[i] = args[i]
+    return ClothCheckSceneFiles(ccomm, 3, argv) == 0
+
+
+def read_yaml_options(path, comm=None):
+    """The options of a YAML scene file as a list of (name without dash, value or None), read by
+    PETSc's own YAML reader into a private database, so the global one is untouched."""
+    cdef PetscOptions db = NULL
+    cdef PetscInt n = 0
+    cdef char **names = NULL
+    cdef char **values = NULL
+    cdef MPI_Comm ccomm = GetComm(comm if comm is not None else PETSc.COMM_WORLD, <MPI_Comm>NULL)
+    cpath = str(path).encode()
+    CHKERR(PetscOptionsCreate(&db))
+    try:
+        CHKERR(PetscOptionsInsertFileYAML(ccomm, db, cpath, PETSC_TRUE))
+        # none of them has been queried, so "left" lists them all
+        CHKERR(PetscOptionsLeftGet(db, &n, &names, &values))
+        pairs = [(names[i].decode(), values[i].decode() if values[i] != NULL else None) for i in range(n)]
+        CHKERR(PetscOptionsLeftRestore(db, &n, &names, &values))
+    finally:
+        PetscOptionsDestroy(&db)
+    return pairs
+
+
+cdef class ClothHandle:
+    """One C Cloth object. Every method is one library call."""
+    cdef CCloth cloth
+
+    def __cinit__(self):
+        self.cloth = NULL
+
+    def create(self, comm):
+        cdef MPI_Comm ccomm = GetComm(comm, <MPI_Comm>NULL)
+        if self.cloth != NULL:
+            raise RuntimeError("this handle already holds a cloth")
+        CHKERR(ClothCreate(ccomm, &self.cloth))
+
+    cdef CCloth live(self) except NULL:
+        if self.cloth == NULL:
+            raise RuntimeError("the cloth has been destroyed")
+        return self.cloth
+
+    @property
+    def alive(self):
+        return self.cloth != NULL
+
+    def set_from_options(self):
+        CHKERR(ClothSetFromOptions(self.live()))
+
+    def set_up(self):
+        CHKERR(ClothSetUp(self.live()))
+
+    def step(self):
+        CHKERR(ClothStep(self.live()))
+
+    def run(self):
+        CHKERR(ClothRun(self.live()))
+
+    def set_steps(self, steps):
+        CHKERR(ClothSetSteps(self.live(), steps))
+
+    def view(self):
+        CHKERR(ClothView(self.live(), NULL))
+
+    def destroy(self):
+        CHKERR(ClothDestroy(&self.cloth))
+
+    def integrator(self):
+        cdef ClothIntegrator integrator
+        CHKERR(ClothGetIntegrator(self.live(), &integrator))
+        return ClothIntegrators[<int>integrator].decode()
+
+    def time(self):
+        cdef PetscReal t = 0
+        cdef PetscInt k = 0
+        CHKERR(ClothGetTime(self.live(), &t, &k))
+        return t, k
+
+    def stats(self):
+        cdef ClothStats s
+        CHKERR(ClothGetStats(self.live(), &s))
+        return s  # Cython makes the struct a dict, field names as in /stats
+
+    def counts(self):
+        cdef PetscInt n = 0
+        cdef PetscInt c[3]
+        CHKERR(ClothGetCounts(self.live(), &n, c))
+        return n, (c[0], c[1], c[2])
+
+    def ksp(self):
+        cdef PetscKSP k = NULL
+        CHKERR(ClothGetKSP(self.live(), &k))
+        if k == NULL:
+            return None
+        cdef KSP w = KSP()
+        w.ksp = k
+        CHKERR(PetscObjectReference(<PetscObject>k))
+        return w
+
+    def matrix(self):
+        cdef PetscMat a = NULL
+        CHKERR(ClothGetMatrix(self.live(), &a))
+        if a == NULL:
+            return None
+        cdef Mat w = Mat()
+        w.mat = a
+        CHKERR(PetscObjectReference(<PetscObject>a))
+        return w
+
+    def positions(self):
+        cdef PetscVec v = NULL
+        CHKERR(ClothGetPositions(self.live(), &v))
+        w = borrowed_vec(v)
+        CHKERR(ClothRestorePositions(self.cloth, &v))
+        return w
+
+    def velocities(self):
+        cdef PetscVec v = NULL
+        CHKERR(ClothGetVelocities(self.live(), &v))
+        w = borrowed_vec(v)
+        CHKERR(ClothRestoreVelocities(self.cloth, &v))
+        return w
+
+    def natural_positions(self):
+        cdef PetscVec v = NULL
+        CHKERR(ClothGetNaturalPositions(self.live(), &v))
+        return owned_vec(v)
+
+    def natural_velocities(self):
+        cdef PetscVec v = NULL
+        CHKERR(ClothGetNaturalVelocities(self.live(), &v))
+        return owned_vec(v)

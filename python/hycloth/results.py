@@ -1,0 +1,305 @@
+"""hycloth.open: a run's HDF5 output read with h5py, no MPI or PETSc needed (docs/output.md).
+
+Every array is in input particle order, as the file stores it. The file stays open while the
+Results object lives (steps are read when asked for): close() it, or use `with`."""
+import os
+import re
+
+import h5py
+import numpy as np
+
+FORMAT = "hycloth 1"
+FAMILIES = ("structural", "shear", "bending")
+MESH_DATASETS = ("rest_position", "mass", "springs", "spring_family", "quads", "pinned")
+ROOT_ATTRIBUTES = ("complete", "particles", "integrator", "dt", "steps", "output_every", "ranks", "options")
+
+
+class ResultsError(ValueError):
+    """A file that is not hycloth output, or is truncated, damaged or incomplete."""
+
+
+def open(path, allow_incomplete=False):
+    """The output file of a hycloth run as a Results object.
+
+    A file whose run did not finish (root attribute complete = 0: it failed, or was killed, or
+    is still running) is refused unless allow_incomplete=True; it then holds the steps written
+    before it stopped."""
+    return Results(path, allow_incomplete)
+
+
+def text(value):
+    """An HDF5 string attribute as str (h5py gives fixed-length strings as bytes)."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def attribute_value(value):
+    """An attribute as plain Python: str for strings, int or float for scalars, else as is."""
+    if isinstance(value, (bytes, str)):
+        return text(value)
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def parse_options(options_text):
+    """PETSc's "-name value -flag ..." listing as {name: value or None}. A token starting with a
+    dash and a letter is a name; anything else (0,0,-9.81 or -1.5) is the value before it."""
+    options, name = {}, None
+    for token in options_text.split():
+        if re.match(r"-[A-Za-z_]", token):
+            name = token[1:]
+            options[name] = None
+        elif name is not None:
+            options[name] = token if options[name] is None else f"{options[name]} {token}"
+    return options
+
+
+class Mesh:
+    """The cloth as set up: rest_position (np, 3), mass (np), springs (ns, 2) with
+    spring_family (ns; 0 structural, 1 shear, 2 bending), quads (nq, 4), pinned (indices)."""
+
+    def __init__(self, group):
+        for name in MESH_DATASETS:
+            setattr(self, name, group[name][()])
+        self.springs = self.springs.reshape(-1, 2)
+        self.quads = self.quads.reshape(-1, 4)
+        self.pinned = self.pinned.reshape(-1)
+
+    @property
+    def particles(self):
+        return len(self.mass)
+
+    def springs_of(self, family):
+        """The springs (pairs of particles) of one family, by name or number."""
+        number = FAMILIES.index(family) if isinstance(family, str) else int(family)
+        return self.springs[self.spring_family == number]
+
+    def rest_lengths(self):
+        a, b = self.springs[:, 0], self.springs[:, 1]
+        return np.linalg.norm(self.rest_position[a] - self.rest_position[b], axis=1)
+
+
+class Results:
+    """One output file. See hycloth.open."""
+
+    def __init__(self, path, allow_incomplete=False):
+        self.path = os.fspath(path)
+        self._file = open_hycloth_file(self.path)
+        try:
+            self._check(allow_incomplete)
+        except BaseException:
+            self._file.close()
+            raise
+        self.mesh = Mesh(self._file["mesh"])
+
+    def _check(self, allow_incomplete):
+        f, path = self._file, self.path
+        missing = [name for name in ROOT_ATTRIBUTES if name not in f.attrs]
+        missing += [f"/mesh/{name}" for name in MESH_DATASETS if f"mesh/{name}" not in f]
+        missing += [name for name in ("/steps", "/stats") if name not in f]
+        if missing:
+            raise ResultsError(f"{path} is incomplete or damaged hycloth output: it has no {', '.join(missing)}")
+        if not len(f["steps"]):
+            raise ResultsError(f"{path} is incomplete: it holds no step (the run stopped before its first output)")
+        np_ = int(f.attrs["particles"])
+        for name in ("rest_position", "mass"):
+            if f["mesh"][name].shape[0] != np_:
+                raise ResultsError(f"{path}: /mesh/{name} has {f['mesh'][name].shape[0]} rows, not the file's {np_} particles")
+        for name, group in f["steps"].items():
+            for field in ("position", "velocity"):
+                if field not in group:
+                    raise ResultsError(f"{path} is incomplete or damaged: /steps/{name} has no {field}")
+                if group[field].shape != (np_, 3):
+                    raise ResultsError(f"{path}: /steps/{name}/{field} has shape {group[field].shape}, not ({np_}, 3)")
+        if not self.complete and not allow_incomplete:
+            raise ResultsError(
+                f"{path} is incomplete: its run did not finish (root attribute complete = 0; it stopped "
+                f"early, or is still running). It holds steps {self.steps[0]} to {self.steps[-1]}; "
+                f"hycloth.open(path, allow_incomplete=True) reads them.")
+
+    # -- the run
+
+    @property
+    def attrs(self):
+        """Every root attribute, strings as str."""
+        return {name: attribute_value(value) for name, value in self._file.attrs.items()}
+
+    @property
+    def complete(self):
+        return bool(self._file.attrs["complete"])
+
+    @property
+    def particles(self):
+        return int(self._file.attrs["particles"])
+
+    @property
+    def integrator(self):
+        return text(self._file.attrs["integrator"])
+
+    @property
+    def dt(self):
+        return float(self._file.attrs["dt"])
+
+    @property
+    def requested_steps(self):
+        """-hc_steps of the run (the last output step, if it finished)."""
+        return int(self._file.attrs["steps"])
+
+    @property
+    def ranks(self):
+        return int(self._file.attrs["ranks"])
+
+    @property
+    def options_text(self):
+        """The options of the run as PETSc listed them."""
+        return text(self._file.attrs["options"])
+
+    @property
+    def options(self):
+        """The options of the run, {name without dash: value, or None for a bare flag}."""
+        return parse_options(self.options_text)
+
+    @property
+    def initial_energies(self):
+        """(kinetic, potential) of the initial state."""
+        a = self._file.attrs
+        return float(a.get("initial_kinetic_energy", np.nan)), float(a.get("initial_potential_energy", np.nan))
+
+    # -- steps
+
+    @property
+    def steps(self):
+        """The output steps, in order (0 is the initial state)."""
+        return np.array(sorted(int(name) for name in self._file["steps"]))
+
+    @property
+    def times(self):
+        return np.array([float(self._group(k).attrs["time"]) for k in self.steps])
+
+    def _group(self, step):
+        name = f"{int(step):06d}"
+        if name not in self._file["steps"]:
+            steps = self.steps
+            listed = ", ".join(map(str, steps)) if len(steps) <= 12 else \
+                f"{', '.join(map(str, steps[:5]))}, ..., {', '.join(map(str, steps[-5:]))}"
+            raise ResultsError(f"{self.path} has no output step {step}; it has steps {listed}")
+        return self._file["steps"][name]
+
+    def resolve_step(self, step=None):
+        """The step number for `step`: None or -1 is the last output step."""
+        return int(self.steps[-1]) if step is None or step == -1 else int(self._group(step).attrs["step"])
+
+    def time(self, step=None):
+        return float(self._group(self.resolve_step(step)).attrs["time"])
+
+    def positions(self, step=None):
+        """(np, 3) positions at an output step (default the last)."""
+        return self._group(self.resolve_step(step))["position"][()]
+
+    def velocities(self, step=None):
+        return self._group(self.resolve_step(step))["velocity"][()]
+
+    def all_positions(self):
+        """(frames, np, 3): every output step, in the order of `steps`."""
+        return np.stack([self.positions(k) for k in self.steps])
+
+    def all_velocities(self):
+        return np.stack([self.velocities(k) for k in self.steps])
+
+    def has_step_field(self, name):
+        """Whether every output step stores the per-particle dataset `name` (e.g. rank, implicit)."""
+        return all(name in group for group in self._file["steps"].values())
+
+    def step_field(self, name, step=None):
+        """A per-particle dataset of an output step beside position and velocity; ResultsError
+        naming the dataset if the file does not store it."""
+        group = self._group(self.resolve_step(step))
+        if name not in group:
+            raise ResultsError(f"{self.path} has no dataset {group.name}/{name}")
+        return group[name][()]
+
+    # -- per-step statistics
+
+    @property
+    def stats(self):
+        """The /stats table, one row per step (1 to N), as a NumPy structured array:
+        stats['kinetic_energy'], stats['ksp_iterations'], ... (docs/output.md)."""
+        return self._file["stats"][()]
+
+    # -- the scene
+
+    @property
+    def colliders(self):
+        """The colliders of the scene, as {name: {attribute or dataset: value}} (empty if the
+        file has no /colliders)."""
+        if "colliders" not in self._file:
+            return {}
+        found = {}
+        for name, item in self._file["colliders"].items():
+            entry = {k: attribute_value(v) for k, v in item.attrs.items()}
+            if isinstance(item, h5py.Group):
+                entry.update({k: d[()] for k, d in item.items() if isinstance(d, h5py.Dataset)})
+            else:
+                entry["data"] = item[()]
+            found[name] = entry
+        return found
+
+    # -- life
+
+    def close(self):
+        self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def summary(self):
+        """A few lines about the run, as `python -m hycloth info` prints them."""
+        counts = np.bincount(self.mesh.spring_family.astype(int), minlength=3)
+        stats, steps = self.stats, self.steps
+        lines = [
+            f"{self.path}: {FORMAT if self.complete else FORMAT + ', INCOMPLETE (the run did not finish)'}",
+            f"  {self.particles} particles ({len(self.mesh.pinned)} pinned), {len(self.mesh.quads)} quads; springs "
+            + ", ".join(f"{n} {name}" for n, name in zip(counts, FAMILIES)),
+            f"  {self.integrator}, dt {self.dt:g}, {self.requested_steps} steps requested on {self.ranks} rank(s); "
+            f"{len(steps)} output steps, {steps[0]} to {steps[-1]} (t = {self.time(steps[-1]):g} s)",
+        ]
+        if len(stats):
+            free = max(1, self.particles - len(self.mesh.pinned))
+            e = stats["kinetic_energy"] + stats["potential_energy"]
+            lines.append(f"  energy {e[0]:.6e} -> {e[-1]:.6e}; implicit particles up to {100 * stats['implicit_particles'].max() / free:.1f}%; "
+                         f"KSP iterations {int(stats['ksp_iterations'].sum())} in all, at most {int(stats['ksp_iterations'].max())}")
+        return "\n".join(lines)
+
+    def __repr__(self):
+        return f"<hycloth.Results {self.path}: {self.particles} particles, {len(self.steps)} output steps>"
+
+
+def open_hycloth_file(path):
+    """The h5py File, once it is known to be an HDF5 file that says it is hycloth output."""
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise ResultsError(f"{path} is a directory, not a hycloth output file")
+    if not h5py.is_hdf5(path):
+        what = "an empty file" if os.path.getsize(path) == 0 else "not an HDF5 file"
+        raise ResultsError(f"{path} is {what}, so not hycloth output")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise ResultsError(f"{path} is an HDF5 file that cannot be opened, truncated or damaged: {e}") from None
+    try:
+        fmt = text(f.attrs["format"]) if "format" in f.attrs else None
+    except Exception:
+        fmt = None
+    if fmt is None or not fmt.startswith("hycloth "):
+        f.close()
+        raise ResultsError(f"{path} is not hycloth output: it is an HDF5 file without the root attribute format = '{FORMAT}'")
+    if fmt != FORMAT:
+        f.close()
+        raise ResultsError(f"{path} is in format '{fmt}'; this reader knows '{FORMAT}'")
+    return f
