@@ -27,7 +27,7 @@ def run(work, name, ranks, args, repeats):
             s = f["stats"][:]
         scope = {}
         exec(log.read_text(), scope)
-        stage = scope["Stages"]["Main Stage"]
+        stage = scope["Stages"]["Cloth steps"]  # every step but the first
         row = {"s_per_step": statistics.median(s["wall_seconds"][1:]), "implicit": s["implicit_particles"].mean(),
                "subregions": s["subregions"].mean(), "crossing": s["crossing_subregions"].mean(), "its": s["ksp_iterations"][1:].mean()}
         for e in EVENTS:
@@ -70,7 +70,7 @@ def main():
     lines = [f"# Distributed choices, measured\n\nMade by `scripts/distributed_bench{' ' + ' '.join(sys.argv[1:]) if sys.argv[1:] else ''}` "
              f"on this machine (2 cores; 4 ranks are oversubscribed): do not edit by hand. A {n}x{n} hanging cloth, 1 cm spacing, "
              f"{a.steps} steps; each configuration run {a.repeats} times, the fastest kept. Seconds per step: median over the steps after "
-             "the first. Event times: the slowest rank's, over the whole run.\n"]
+             "the first. Event times: the slowest rank's, over every step but the first (the stage \"Cloth steps\").\n"]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for title, key, variants in cases:

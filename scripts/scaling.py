@@ -3,7 +3,8 @@
 A benchmark, not a test. Every run is the hanging cloth with a fixed spacing of 1 cm (so a
 particle's mass, and the criterion's verdicts, do not change with the size), -hc_dt 2e-4, a few
 steps. The time per step is the median of the steps after the first (the first one builds the
-matrix); the split by event comes from -log_view (the python format), the slowest rank's time.
+matrix); the split by event comes from -log_view (the python format) of the stage "Cloth steps",
+which leaves the first step out, the slowest rank's time.
 Writes docs/scaling.csv, docs/scaling.png and docs/scaling.md.
 """
 import argparse
@@ -42,9 +43,9 @@ def run(n, ranks, method, steps, work):
                "seconds_per_step": statistics.median(s["wall_seconds"][1:])}
     scope = {}
     exec(log.read_text(), scope)  # PETSc writes its log as Python assignments
-    stage = scope["Stages"]["Main Stage"]
+    stage = scope["Stages"]["Cloth steps"]  # every step but the first
     for e in EVENTS + ["ClothStep"]:
-        row[e] = max(stage[e][r]["time"] for r in range(ranks)) if e in stage else 0.0
+        row[e] = max(stage[e][r]["time"] for r in range(ranks)) / (steps - 1) if e in stage else 0.0
     out.unlink()
     print(f"{method:12} {n:5}^2 on {ranks} rank(s): {row['seconds_per_step']:.4f} s/step, "
           f"implicit {100 * row['implicit_fraction']:.1f}%, KSP {row['ksp_iterations']:.1f}", flush=True)
@@ -72,10 +73,10 @@ def plot(rows, path):
     labels = [f"{r['method']}\n{r['ranks']} rk" for r in strong]
     bottom = [0.0] * len(strong)
     for e in EVENTS:
-        share = [r[e] / r["steps"] for r in strong]
+        share = [r[e] for r in strong]
         axes[2].bar(labels, share, bottom=bottom, label=e.replace("Cloth", ""))
         bottom = [b + s for b, s in zip(bottom, share)]
-    axes[2].set_ylabel("seconds per step (all steps, slowest rank)")
+    axes[2].set_ylabel("seconds per step (after the first, slowest rank)")
     axes[2].set_title("strong scaling: time by event")
     axes[2].legend(fontsize=7)
     axes[2].tick_params(axis="x", labelsize=7)
@@ -111,8 +112,8 @@ criterion's verdicts, are the same at every size), `-hc_dt 2e-4`, {args.steps} s
 partitioning on more than one rank. Seconds per step is the median over the steps after the
 first (which builds the matrix). Efficiency is the 1-rank time over (ranks x time) for strong
 scaling and the 1-rank time over the time for weak scaling. The event columns are the share of
-the step time (all steps, slowest rank) spent in each `-log_view` event; the rest is the
-energies, the update and the KSP's own reductions.
+the step time spent in each `-log_view` event in the stage "Cloth steps" (every step but the
+first; slowest rank); the rest is the energies, the update and the KSP's own reductions.
 
 **4 ranks run on 2 cores** (oversubscribed, `--oversubscribe`): they time-share the cores, so
 their numbers say how the code behaves with more parts, not how it would scale on 4 cores.

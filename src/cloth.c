@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 PetscClassId  CLOTH_CLASSID;
+PetscLogStage CLOTH_StageFirst, CLOTH_StageSteps;
 PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step;
 
 const char *const ClothIntegrators[]     = {"explicit", "rk4", "implicit", "hybrid", "ClothIntegrator", "CLOTH_", NULL};
@@ -23,6 +24,9 @@ PetscErrorCode ClothInitializePackage(void)
   if (ClothPackageInitialized) PetscFunctionReturn(0);
   ClothPackageInitialized = PETSC_TRUE;
   PetscCall(PetscClassIdRegister("Cloth", &CLOTH_CLASSID));
+  /* the first step builds the matrix and the solver: a stage of its own keeps it out of the steady state */
+  PetscCall(PetscLogStageRegister("Cloth first step", &CLOTH_StageFirst));
+  PetscCall(PetscLogStageRegister("Cloth steps", &CLOTH_StageSteps));
   PetscCall(PetscLogEventRegister("ClothStep", CLOTH_CLASSID, &CLOTH_Step));
   PetscCall(PetscLogEventRegister("ClothForces", CLOTH_CLASSID, &CLOTH_Forces));
   PetscCall(PetscLogEventRegister("ClothCriterion", CLOTH_CLASSID, &CLOTH_Criterion));
@@ -66,6 +70,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->ksp_fail_error  = PETSC_TRUE;
   c->explicit_guess  = PETSC_TRUE;
   c->aij_fill        = PETSC_TRUE;
+  c->reverse_forces  = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
   PetscCall(PetscStrncpy(c->output, "hycloth.h5", sizeof(c->output)));
   PetscCall(PetscStrncpy(c->pin_names, "top_left,top_right", sizeof(c->pin_names)));
   *cloth = c;
@@ -145,7 +150,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
     cloth->local_solve = (PetscBool)mode;
   }
   {
-    const char *const modes[] = {"redundant", "reverse"};
+    const char *const modes[] = {"redundant", "reverse"}; /* index = reverse_forces */
     PetscInt          mode    = cloth->reverse_forces;
 
     PetscCall(PetscOptionsEList("-hc_ghost_forces", "Springs across ranks: computed on both ranks (redundant), or once and the ghost share added back (reverse)", "", modes, 2, modes[mode], &mode, NULL));
@@ -305,7 +310,9 @@ static PetscErrorCode RunSteps(Cloth cloth)
   PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
   tty = (PetscBool)(!rank && isatty(STDOUT_FILENO) && !cloth->monitor);
   PetscCall(PetscTime(&start));
-  for (PetscInt k = cloth->step; k < cloth->steps; k++) {
+  for (PetscInt first = cloth->step, k = first; k < cloth->steps; k++) {
+    if (k == first) PetscCall(PetscLogStagePush(CLOTH_StageFirst));
+    else if (k == first + 1) PetscCall(PetscLogStagePush(CLOTH_StageSteps));
     PetscCall(ClothStep(cloth));
     if (!cloth->warned_options) {
       PetscCall(WarnUnusedOptions(cloth));
@@ -325,6 +332,7 @@ static PetscErrorCode RunSteps(Cloth cloth)
       fflush(stdout);
       last = now;
     }
+    if (k == first || k == cloth->steps - 1) PetscCall(PetscLogStagePop());
   }
   PetscFunctionReturn(0);
 }

@@ -2,10 +2,10 @@
 #include "clothimpl.h"
 
 /* F = f(X, V) on owned particles. Updates the ghosts of X and V first.
-   -hc_ghost_forces redundant (default): every spring with an owned end is computed, and a spring
-   that crosses ranks is computed on both; each rank adds only to its own ends, no communication.
-   reverse: each spring is computed once, by the rank of its first end, which adds to both ends;
-   the ghosts' shares are then added to their owners (reverse scatter-add). */
+   -hc_ghost_forces reverse (default): each spring is computed once, by the rank of its first end,
+   which adds to both ends; the ghosts' shares are then added to their owners (reverse scatter-add).
+   redundant: every spring with an owned end is computed, and one that crosses ranks is computed on
+   both; each rank adds only to its own ends, with no communication. */
 PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
 {
   Vec                Xl, Vl, Fl;
