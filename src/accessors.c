@@ -36,6 +36,15 @@ PetscErrorCode ClothSetSteps(Cloth cloth, PetscInt steps)
   PetscFunctionReturn(0);
 }
 
+/* The -hc_steps total that ClothRun goes to */
+PetscErrorCode ClothGetSteps(Cloth cloth, PetscInt *steps)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *steps = cloth->steps;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothGetTime(Cloth cloth, PetscReal *time, PetscInt *step)
 {
   PetscFunctionBegin;

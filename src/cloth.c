@@ -213,6 +213,8 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(VecDuplicate(cloth->F, &cloth->Kv));
   PetscCall(PetscMalloc4(cloth->nlocal, &cloth->kappa, cloth->nlocal + cloth->nghost, &cloth->row, cloth->springs.n, &cloth->implicit_prev, cloth->nlocal + cloth->nghost, &cloth->implicit_particle));
   PetscCall(PetscCalloc1(cloth->nlocal, &cloth->crossing));
+  for (PetscInt l = 0; l < cloth->nlocal + cloth->nghost; l++) cloth->implicit_particle[l] = PETSC_FALSE;
+  for (PetscInt l = 0; l < cloth->nlocal; l++) cloth->kappa[l] = 0;
   for (PetscInt s = 0; s < cloth->springs.n; s++) cloth->implicit_prev[s] = PETSC_FALSE;
   if (cloth->integrator == CLOTH_IMPLICIT || cloth->integrator == CLOTH_HYBRID) PetscCall(ClothSystemCreateKSP(cloth));
   /* rank 0 keeps the whole mesh for the output file */

@@ -69,6 +69,7 @@ PETSC_EXTERN PetscErrorCode ClothSetIntegrator(Cloth, ClothIntegrator);
 PETSC_EXTERN PetscErrorCode ClothGetIntegrator(Cloth, ClothIntegrator *);
 PETSC_EXTERN PetscErrorCode ClothSetTimeStep(Cloth, PetscReal);
 PETSC_EXTERN PetscErrorCode ClothSetSteps(Cloth, PetscInt);
+PETSC_EXTERN PetscErrorCode ClothGetSteps(Cloth, PetscInt *);
 PETSC_EXTERN PetscErrorCode ClothGetTime(Cloth, PetscReal *, PetscInt *);
 PETSC_EXTERN PetscErrorCode ClothGetStats(Cloth, ClothStats *);
 PETSC_EXTERN PetscErrorCode ClothGetCounts(Cloth, PetscInt *, PetscInt[CLOTH_NUM_FAMILIES]);

@@ -291,6 +291,70 @@ static PetscErrorCode WriteNatural(Cloth cloth, hid_t group, const char *name, V
   PetscFunctionReturn(0);
 }
 
+/* Per particle, in input order, one 1-D dataset each: the rank that owns it, whether it was
+   implicit in the step just taken, and its kappa (hybrid; 0 otherwise). Packed three to a block
+   so the position scatter to input order serves. */
+static PetscErrorCode WriteParticleFields(Cloth cloth, hid_t group)
+{
+  Vec                packed;
+  PetscScalar       *p;
+  const PetscScalar *a;
+  PetscMPIInt        rank;
+  PetscInt           lo, hi;
+  hsize_t            dims = (hsize_t)cloth->np_global, start, count;
+  const char        *names[3] = {"rank", "implicit", "kappa"};
+
+  PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  PetscCall(VecDuplicate(cloth->F, &packed));
+  PetscCall(VecGetArray(packed, &p));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    p[3 * l]     = rank;
+    p[3 * l + 1] = cloth->implicit_particle[l];
+    p[3 * l + 2] = cloth->integrator == CLOTH_HYBRID ? cloth->kappa[l] : 0;
+  }
+  PetscCall(VecRestoreArray(packed, &p));
+  PetscCall(VecScatterBegin(cloth->to_natural, packed, cloth->natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(cloth->to_natural, packed, cloth->natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecDestroy(&packed));
+  PetscCall(VecGetOwnershipRange(cloth->natural, &lo, &hi));
+  start = lo / 3;
+  count = (hi - lo) / 3;
+  PetscCall(VecGetArrayRead(cloth->natural, &a));
+  for (int c = 0; c < 3; c++) {
+    const hid_t type = c < 2 ? H5T_NATIVE_INT : H5T_NATIVE_DOUBLE;
+    hid_t       fspace = H5Screate_simple(1, &dims, NULL), mspace = H5Screate_simple(1, &count, NULL), dset, dxpl;
+    void       *buf;
+
+    if (c < 2) {
+      int *ib;
+
+      PetscCall(PetscMalloc1(count + 1, &ib));
+      for (hsize_t i = 0; i < count; i++) ib[i] = (int)a[3 * i + c];
+      buf = ib;
+    } else {
+      double *db;
+
+      PetscCall(PetscMalloc1(count + 1, &db));
+      for (hsize_t i = 0; i < count; i++) db[i] = a[3 * i + c];
+      buf = db;
+    }
+    dset = H5Dcreate2(group, names[c], type, fspace, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    OUTCHECK(dset, "create a step dataset");
+    H5Sselect_hyperslab(fspace, H5S_SELECT_SET, &start, NULL, &count, NULL);
+    dxpl = H5Pcreate(H5P_DATASET_XFER);
+    H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE);
+    OUTCHECK(H5Dwrite(dset, type, mspace, fspace, dxpl, buf), "write a step");
+    H5Pclose(dxpl);
+    H5Dclose(dset);
+    H5Sclose(mspace);
+    H5Sclose(fspace);
+    PetscCall(PetscFree(buf));
+  }
+  PetscCall(VecRestoreArrayRead(cloth->natural, &a));
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode WriteXDMF(Cloth cloth)
 {
   struct _ClothOutput *out = cloth->out;
@@ -316,6 +380,9 @@ static PetscErrorCode WriteXDMF(Cloth cloth)
     fprintf(fp, "     <DataItem Dimensions=\"%d 4\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/quads</DataItem>\n    </Topology>\n", (int)nq, (int)sizeof(PetscInt), base);
     fprintf(fp, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n", (int)np, base, (int)s);
     fprintf(fp, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+    fprintf(fp, "    <Attribute Name=\"implicit\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/implicit</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+    fprintf(fp, "    <Attribute Name=\"rank\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/rank</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+    fprintf(fp, "    <Attribute Name=\"kappa\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/kappa</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
     fprintf(fp, "    <Attribute Name=\"mass\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/mesh/mass</DataItem>\n    </Attribute>\n   </Grid>\n", (int)np, base);
   }
   fprintf(fp, "  </Grid>\n </Domain>\n</Xdmf>\n");
@@ -342,6 +409,7 @@ PetscErrorCode ClothOutputStep(Cloth cloth)
   PetscCall(WriteAttribute(cloth, group, "step", H5T_NATIVE_PETSCINT, &cloth->step));
   PetscCall(WriteNatural(cloth, group, "position", cloth->X));
   PetscCall(WriteNatural(cloth, group, "velocity", cloth->V));
+  PetscCall(WriteParticleFields(cloth, group));
   H5Gclose(group);
   PetscCall(FlushStats(cloth));
   OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");

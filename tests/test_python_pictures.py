@@ -30,12 +30,14 @@ def run_file(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def annotated_file(run_file, tmp_path_factory):
-    """The run with what later writers will add: per-particle rank and implicit flags, a sphere."""
+    """The run with chosen per-particle rank and implicit flags (half the cloth each, so the
+    colours are predictable) and a sphere collider, which the writer does not make yet."""
     out = tmp_path_factory.mktemp("annotated") / "annotated.h5"
     shutil.copy(run_file, out)
     n = NX * NY
     with h5py.File(out, "a") as f:
         for group in f["steps"].values():
+            del group["rank"], group["implicit"]
             group["rank"] = (np.arange(n) >= n // 2).astype(np.int32)
             group["implicit"] = (np.arange(n) % NX < NX // 2).astype(np.int32)
         ball = f.create_group("colliders/ball")
@@ -96,12 +98,24 @@ def test_render_plain_and_initial_step(run_file, tmp_path, capsys):
     assert hue_share(cloth, 345, 360, 0.2) + hue_share(cloth, 0, 15, 0.2) + hue_share(cloth, 200, 240, 0.2) < 1e-4
 
 
-def test_colourings_that_need_fields_the_writer_lacks(run_file, tmp_path, capsys):
+def test_rank_and_implicit_colourings_of_a_real_run(run_file, tmp_path, capsys):
     for coloring in ("rank", "implicit"):
-        code, _, err = cli(capsys, "render", run_file, "-o", tmp_path / "x.png", "--color", coloring)
+        png = tmp_path / f"{coloring}.png"
+        assert cli(capsys, "render", run_file, "-o", png, "--color", coloring, "--size", "640x480")[0] == 0
+        assert covered(pixels(png)[1]) > 0.10
+
+
+def test_colourings_that_need_fields_a_file_lacks(run_file, tmp_path, capsys):
+    old = tmp_path / "run.h5"
+    shutil.copy(run_file, old)
+    with h5py.File(old, "a") as f:
+        for group in f["steps"].values():
+            del group["rank"], group["implicit"]
+    for coloring in ("rank", "implicit"):
+        code, _, err = cli(capsys, "render", old, "-o", tmp_path / "x.png", "--color", coloring)
         assert code == 1
         assert f"--color {coloring}:" in err and f"'{coloring}'" in err and "/steps/NNNNNN" in err
-        assert "run.h5" in err and "does not store it yet" in err
+        assert "run.h5" in err and "lacks" in err
     assert not (tmp_path / "x.png").exists()
 
 

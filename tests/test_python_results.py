@@ -62,7 +62,13 @@ def test_reads_every_field(real_run):
         assert len(stats) == STEPS and list(stats["step"]) == list(range(1, STEPS + 1))
         for field in ("kinetic_energy", "potential_energy", "implicit_particles", "ksp_iterations", "ksp_residual"):
             np.testing.assert_array_equal(stats[field], f["stats"][field][()])
-        assert run.colliders == {} and not run.has_step_field("rank")
+        assert run.colliders == {} and not run.has_step_field("no_such_field")
+        # the per-particle fields of every output step, in input order
+        for k in FRAMES:
+            np.testing.assert_array_equal(run.step_field("rank", k), f["steps"][f"{k:06d}"]["rank"][()])
+            assert set(np.unique(run.step_field("rank", k))) == set(range(ranks))
+            implicit = run.step_field("implicit", k)
+            assert implicit.sum() == (stats["implicit_particles"][k - 1] if k else 0)
         assert "hycloth 1" in run.summary() and f"{NX * NY} particles" in run.summary()
 
 

@@ -59,6 +59,7 @@ cdef extern from "hycloth.h" nogil:
     PetscErrorCode ClothView(CCloth, PetscViewer)
     PetscErrorCode ClothDestroy(CCloth *)
     PetscErrorCode ClothSetSteps(CCloth, PetscInt)
+    PetscErrorCode ClothGetSteps(CCloth, PetscInt *)
     PetscErrorCode ClothGetIntegrator(CCloth, ClothIntegrator *)
     PetscErrorCode ClothGetTime(CCloth, PetscReal *, PetscInt *)
     PetscErrorCode ClothGetStats(CCloth, ClothStats *)
@@ -188,6 +189,11 @@ cdef class ClothHandle:
 
     def set_steps(self, steps):
         CHKERR(ClothSetSteps(self.live(), steps))
+
+    def get_steps(self):
+        cdef PetscInt steps = 0
+        CHKERR(ClothGetSteps(self.live(), &steps))
+        return steps
 
     def view(self):
         CHKERR(ClothView(self.live(), NULL))

@@ -12,7 +12,6 @@ from . import _bindings
 from .options import ScopedOptions
 
 Error = _bindings.Error
-DEFAULT_STEPS = 2000  # -hc_steps when not given (docs/options.md)
 
 
 class Cloth:
@@ -39,8 +38,6 @@ class Cloth:
         try:
             self._handle.create(self.comm)
             self._handle.set_from_options()
-            # the library has no getter for it: the value it has just read, or its default
-            self._requested_steps = PETSc.Options().getInt("hc_steps", DEFAULT_STEPS)
         except BaseException:
             self.destroy()
             raise
@@ -68,7 +65,6 @@ class Cloth:
             if int(steps) != steps or steps < 1:
                 raise ValueError(f"run(steps): steps must be a positive whole number, not {steps!r}")
             self._handle.set_steps(current + int(steps))
-            self._requested_steps = current + int(steps)
         self._handle.run()
 
     def destroy(self):
@@ -119,7 +115,7 @@ class Cloth:
     @property
     def requested_steps(self):
         """The -hc_steps total that run() goes to."""
-        return self._requested_steps
+        return self._handle.get_steps()
 
     @property
     def integrator(self):

@@ -86,7 +86,7 @@ def check_coloring(results, coloring):
     if field and not results.has_step_field(field):
         raise ResultsError(
             f"colouring by {coloring} needs the per-particle dataset '{field}' in every /steps/NNNNNN "
-            f"group, which {results.path} lacks (the hycloth writer does not store it yet); "
+            f"group, which {results.path} lacks (written by an older hycloth?); "
             f"use strain or plain")
 
 
