@@ -127,6 +127,10 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   if (set) cloth->material[CLOTH_SHEAR].kd = cloth->material[CLOTH_BENDING].kd = cloth->material[CLOTH_STRUCTURAL].kd;
   PetscCall(PetscOptionsString("-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", "", cloth->pin_names, cloth->pin_names, sizeof(cloth->pin_names), NULL));
   npin = (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins);
+  n = 3;
+  PetscCall(PetscOptionsRealArray("-hc_pin_velocity", "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "", cloth->pin_velocity, &n, &set));
+  PetscCheck(!set || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_pin_velocity takes 3 values vx,vy,vz, not %" PetscInt_FMT, n);
+  for (PetscInt c = 0; c < 3; c++) PetscCheck(!PetscIsInfOrNanReal(cloth->pin_velocity[c]), comm, PETSC_ERR_USER_INPUT, "-hc_pin_velocity: component %" PetscInt_FMT " is not finite", c);
   PetscCall(PetscOptionsIntArray("-hc_pin_indices", "Pinned particles by input index", "", pins, &npin, &set));
   if (set) {
     PetscCall(PetscFree(cloth->pin_indices));
@@ -199,7 +203,8 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   if (!cloth->user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));
   PetscCheck(cloth->mesh.np > 0, comm, PETSC_ERR_USER_INPUT, "The cloth has no particles");
   cloth->np_global     = cloth->mesh.np;
-  cloth->nquads_global = cloth->mesh.nquads;
+  cloth->nfaces_global = cloth->mesh.nfaces;
+  cloth->face_size     = cloth->mesh.face_size;
   for (PetscInt p = 0; p < cloth->mesh.np; p++) PetscCall(CheckPositive(comm, "particle mass", cloth->mesh.mass[p], PETSC_FALSE));
   PetscCall(ClothMeshApplyPins(cloth, &cloth->mesh));
   cloth->npinned_global = 0;
@@ -255,6 +260,7 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->stats.ksp_reason         = KSP_CONVERGED_ITERATING;
   if (cloth->integrator == CLOTH_RK4) PetscCall(ClothStepRK4(cloth));
   else PetscCall(ClothStepEuler(cloth));
+  PetscCall(ClothEffectsConstrain(cloth));
   cloth->step++;
   cloth->time = cloth->step * cloth->dt;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
@@ -406,6 +412,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   }
   if (c->out) PetscCall(ClothOutputClose(c, PETSC_FALSE));
   PetscCall(ClothMeshDestroy(&c->mesh));
+  PetscCall(PetscFree(c->lfaces));
   PetscCall(PetscFree(c->ghosts));
   PetscCall(PetscFree3(c->input_of_global, c->mass, c->pinned));
   PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));

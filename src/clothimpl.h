@@ -15,8 +15,9 @@ typedef struct {
   PetscInt           ns;   /* springs */
   PetscInt          *ends; /* 2 per spring, input indices */
   ClothSpringFamily *family;
-  PetscInt           nquads; /* display faces, 4 indices each */
-  PetscInt          *quads;
+  PetscInt           nfaces;    /* display faces (and the wind's surface) */
+  PetscInt           face_size; /* 4: quads, 3: triangles */
+  PetscInt          *faces;     /* face_size indices each */
 } ClothMesh;
 
 /* Material of one spring family: stretch stiffness k, compression stiffness kc (structural only;
@@ -62,6 +63,7 @@ struct _p_Cloth {
   PetscBool           horizontal;
   PetscReal           origin[3];
   PetscReal           initial_stretch;
+  PetscReal           pin_velocity[3]; /* every pin moves at it: a cloth pulled by its pins */
   ClothSpringMaterial material[CLOTH_NUM_FAMILIES];
   PetscReal           gravity[3];
   char                output[PETSC_MAX_PATH_LEN]; /* empty: no output */
@@ -81,7 +83,8 @@ struct _p_Cloth {
   PetscInt *input_of_global;        /* natural (input) index of each owned and ghost particle */
   PetscReal *mass;                  /* owned + ghosts */
   PetscBool *pinned;                /* owned + ghosts */
-  PetscInt   np_global, npinned_global, nquads_global;
+  PetscInt   np_global, npinned_global, nfaces_global, face_size;
+  PetscInt   nlfaces, *lfaces; /* faces with an owned corner, in local indices (face_size each) */
   PetscInt   edge_cut;       /* springs whose ends are on different ranks */
   PetscReal  load_imbalance; /* largest rank's particles over the mean */
   PetscInt   counts[CLOTH_NUM_FAMILIES];
@@ -176,6 +179,9 @@ PETSC_INTERN PetscErrorCode ClothStepRK4(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsAddForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
+PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);
 
 /* output (output.c) */

@@ -62,6 +62,20 @@ PetscErrorCode ClothDistribute(Cloth cloth)
   }
   PetscCall(PetscFree(ends));
 
+  /* the faces with an owned corner (the wind acts on them); their other corners are ghosts,
+     since every face's corners are joined by springs */
+  cloth->nlfaces = 0;
+  PetscCall(PetscMalloc1(mesh->face_size * mesh->nfaces + 1, &cloth->lfaces));
+  for (PetscInt f = 0; f < mesh->nfaces; f++) {
+    const PetscInt *face  = &mesh->faces[mesh->face_size * f];
+    PetscBool       owned = PETSC_FALSE;
+
+    for (PetscInt c = 0; c < mesh->face_size; c++) owned = (PetscBool)(owned || (global_of_input[face[c]] >= cloth->rstart && global_of_input[face[c]] < cloth->rstart + nl));
+    if (!owned) continue;
+    for (PetscInt c = 0; c < mesh->face_size; c++) PetscCall(LocalIndex(cloth, global_of_input[face[c]], &cloth->lfaces[mesh->face_size * cloth->nlfaces + c]));
+    cloth->nlfaces++;
+  }
+
   /* particle data for owned and ghost particles */
   PetscCall(PetscMalloc3(nl + nghost, &cloth->input_of_global, nl + nghost, &cloth->mass, nl + nghost, &cloth->pinned));
   {
@@ -114,7 +128,8 @@ PetscErrorCode ClothDistribute(Cloth cloth)
     for (PetscInt c = 0; c < 3; c++) x[3 * l + c] = centroid[c] + cloth->initial_stretch * (mesh->X[3 * cloth->input_of_global[l] + c] - centroid[c]);
   PetscCall(VecRestoreArray(cloth->X, &x));
   PetscCall(VecGetArray(cloth->V, &v));
-  for (PetscInt i = 0; i < 3 * nl; i++) v[i] = 0;
+  for (PetscInt l = 0; l < nl; l++)
+    for (PetscInt c = 0; c < 3; c++) v[3 * l + c] = cloth->pinned[l] ? cloth->pin_velocity[c] : 0;
   PetscCall(VecRestoreArray(cloth->V, &v));
   PetscFunctionReturn(0);
 }

@@ -25,8 +25,9 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
   mesh->ns = 0;
   PetscCall(PetscMalloc3(3 * mesh->np, &mesh->X, mesh->np, &mesh->mass, mesh->np, &mesh->pinned));
   PetscCall(PetscMalloc2(2 * nsprings, &mesh->ends, nsprings, &mesh->family));
-  mesh->nquads = (nx - 1) * (ny - 1);
-  PetscCall(PetscMalloc1(4 * mesh->nquads, &mesh->quads));
+  mesh->nfaces    = (nx - 1) * (ny - 1);
+  mesh->face_size = 4;
+  PetscCall(PetscMalloc1(4 * mesh->nfaces, &mesh->faces));
   for (PetscInt j = 0; j < ny; j++) {
     for (PetscInt i = 0; i < nx; i++) {
       const PetscInt p = j * nx + i;
@@ -52,7 +53,7 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
   for (PetscInt j = 0; j + 1 < ny; j++) {
     for (PetscInt i = 0; i + 1 < nx; i++) {
       const PetscInt q = j * nx + i;
-      PetscInt      *quad = &mesh->quads[4 * (j * (nx - 1) + i)];
+      PetscInt      *quad = &mesh->faces[4 * (j * (nx - 1) + i)];
 
       AddSpring(mesh, q, q + nx + 1, CLOTH_SHEAR);
       AddSpring(mesh, q + 1, q + nx, CLOTH_SHEAR);
@@ -122,7 +123,7 @@ PetscErrorCode ClothMeshDestroy(ClothMesh *mesh)
   PetscFunctionBegin;
   PetscCall(PetscFree3(mesh->X, mesh->mass, mesh->pinned));
   PetscCall(PetscFree2(mesh->ends, mesh->family));
-  PetscCall(PetscFree(mesh->quads));
-  mesh->np = mesh->ns = mesh->nquads = 0;
+  PetscCall(PetscFree(mesh->faces));
+  mesh->np = mesh->ns = mesh->nfaces = 0;
   PetscFunctionReturn(0);
 }

@@ -1,7 +1,7 @@
 /* Output: one HDF5 file, written in parallel through MPI-IO, and an XDMF file beside it that
    ParaView opens as an animation. Layout (docs/output.md):
      /            attributes: particles, springs_*, integrator, dt, options, complete, ...
-     /mesh        rest_position, mass, springs, spring_family, quads, pinned (input order)
+     /mesh        rest_position, mass, springs, spring_family, quads or triangles, pinned (input order)
      /steps/NNNNNN/position, velocity (input order), attributes time, step
      /stats       one row per step (compound)
    The root attribute `complete` is 0 until the run ends well; the file is flushed and the XDMF
@@ -104,7 +104,7 @@ static PetscErrorCode WriteMesh(Cloth cloth)
   PetscCall(WriteRootDataset(cloth, group, "mass", H5T_NATIVE_DOUBLE, cloth->np_global, 1, rank ? NULL : mesh->mass));
   PetscCall(WriteRootDataset(cloth, group, "springs", H5T_NATIVE_PETSCINT, ns, 2, rank ? NULL : mesh->ends));
   PetscCall(WriteRootDataset(cloth, group, "spring_family", H5T_NATIVE_PETSCINT, ns, 1, family));
-  PetscCall(WriteRootDataset(cloth, group, "quads", H5T_NATIVE_PETSCINT, cloth->nquads_global, 4, rank ? NULL : mesh->quads));
+  PetscCall(WriteRootDataset(cloth, group, cloth->face_size == 4 ? "quads" : "triangles", H5T_NATIVE_PETSCINT, cloth->nfaces_global, cloth->face_size, rank ? NULL : mesh->faces));
   PetscCall(WriteRootDataset(cloth, group, "pinned", H5T_NATIVE_PETSCINT, cloth->npinned_global, 1, pinned));
   {
     const char *names = "0 structural, 1 shear, 2 bending";
@@ -361,7 +361,8 @@ static PetscErrorCode WriteXDMF(Cloth cloth)
   char                 tmp[PETSC_MAX_PATH_LEN + 8], *base;
   FILE                *fp;
   PetscMPIInt          rank;
-  PetscInt             np = cloth->np_global, nq = cloth->nquads_global;
+  PetscInt             np = cloth->np_global, nq = cloth->nfaces_global, fs = cloth->face_size;
+  const char          *topology = fs == 4 ? "Quadrilateral" : "Triangle", *faces = fs == 4 ? "quads" : "triangles";
 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
@@ -376,8 +377,8 @@ static PetscErrorCode WriteXDMF(Cloth cloth)
     const PetscInt s = out->frame_step[k];
 
     fprintf(fp, "   <Grid Name=\"step%06d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", (int)s, (double)out->frame_time[k]);
-    fprintf(fp, "    <Topology TopologyType=\"Quadrilateral\" NumberOfElements=\"%d\">\n", (int)nq);
-    fprintf(fp, "     <DataItem Dimensions=\"%d 4\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/quads</DataItem>\n    </Topology>\n", (int)nq, (int)sizeof(PetscInt), base);
+    fprintf(fp, "    <Topology TopologyType=\"%s\" NumberOfElements=\"%d\">\n", topology, (int)nq);
+    fprintf(fp, "     <DataItem Dimensions=\"%d %d\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/%s</DataItem>\n    </Topology>\n", (int)nq, (int)fs, (int)sizeof(PetscInt), base, faces);
     fprintf(fp, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n", (int)np, base, (int)s);
     fprintf(fp, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
     fprintf(fp, "    <Attribute Name=\"implicit\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/implicit</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);

@@ -34,10 +34,10 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));
   PetscCall(VecGetArray(cloth->X, &x));
   PetscCall(VecGetArray(cloth->V, &v));
+  /* a pinned particle keeps its prescribed velocity (zero, or -hc_pin_velocity) */
   for (PetscInt l = 0; l < cloth->nlocal; l++) {
-    if (cloth->pinned[l]) continue;
     for (PetscInt c = 0; c < 3; c++) {
-      v[3 * l + c] += dv[3 * l + c];
+      if (!cloth->pinned[l]) v[3 * l + c] += dv[3 * l + c];
       x[3 * l + c] += h * v[3 * l + c];
     }
   }

@@ -154,7 +154,8 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   const PetscScalar *x, *v;
   PetscScalar       *b, *val;
   PetscInt           rstart, n;
-  PetscBool          filled;
+  PetscBool          filled, effects;
+  PetscReal         *EJx = NULL, *EJv = NULL;
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(CLOTH_Assembly, cloth, 0, 0, 0));
@@ -169,6 +170,11 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscCall(VecGetArrayRead(Xl, &x));
   PetscCall(VecGetArrayRead(Vl, &v));
   PetscCall(VecGetArray(cloth->b, &b));
+  PetscCall(ClothEffectsHaveJacobian(cloth, &effects));
+  if (effects) {
+    PetscCall(PetscCalloc2(9 * nl, &EJx, 9 * nl, &EJv));
+    PetscCall(ClothEffectsAddJacobian(cloth, x, v, EJx, EJv));
+  }
   for (PetscInt l = 0; l < nl; l++) {
     const PetscInt r = cloth->row[l] - rstart;
 
@@ -177,7 +183,13 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
       val[9 * cloth->blk_ptr[r] + 4 * c] = cloth->mass[l];
       b[3 * r + c]                       = h * f[3 * l + c];
     }
+    /* an effect's own blocks go in with the particle's springs: implicit rows only */
+    if (effects && cloth->implicit_particle[l]) {
+      for (PetscInt i = 0; i < 9; i++) val[9 * cloth->blk_ptr[r] + i] -= h * h * EJx[9 * l + i] + h * EJv[9 * l + i];
+      for (PetscInt i = 0; i < 3; i++) b[3 * r + i] += h * h * (EJx[9 * l + 3 * i] * v[3 * l] + EJx[9 * l + 3 * i + 1] * v[3 * l + 1] + EJx[9 * l + 3 * i + 2] * v[3 * l + 2]);
+    }
   }
+  if (effects) PetscCall(PetscFree2(EJx, EJv));
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], bb = cloth->springs.ends[2 * s + 1];
     PetscReal      fa[3], Jx[9], Jv[9], off[9], dvel[3];

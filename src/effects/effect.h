@@ -11,6 +11,11 @@ struct _ClothEffect {
   void         *ctx;
   /* add the effect's force on each owned particle; x, v are local forms (owned, then ghosts) */
   PetscErrorCode (*addforces)(ClothEffect, Cloth, const PetscReal *, const PetscReal *, PetscReal *);
+  /* d f_i/d x_i and d f_i/d v_i of each owned particle, 9 values each, added to Jx and Jv, for the
+     implicit rows (NULL: the effect is always explicit) */
+  PetscErrorCode (*addjacobian)(ClothEffect, Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
+  /* after the update: move owned particles out of the effect (colliders), x and v owned only */
+  PetscErrorCode (*constrain)(ClothEffect, Cloth, PetscReal *, PetscReal *);
   /* this rank's share of the effect's potential energy (NULL: none) */
   PetscErrorCode (*energy)(ClothEffect, Cloth, const PetscReal *, PetscReal *);
   PetscErrorCode (*destroy)(ClothEffect);

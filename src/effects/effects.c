@@ -65,6 +65,48 @@ PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const Pets
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode ClothEffectsHaveJacobian(Cloth cloth, PetscBool *has)
+{
+  PetscFunctionBegin;
+  *has = PETSC_FALSE;
+  for (ClothEffect e = cloth->effects; e; e = e->next) *has = (PetscBool)(*has || e->addjacobian);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectsAddJacobian(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *Jx, PetscReal *Jv)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    if (!e->addjacobian) continue;
+    PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
+    PetscCall(e->addjacobian(e, cloth, x, v, Jx, Jv));
+    PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
+  }
+  PetscFunctionReturn(0);
+}
+
+/* After the update: the colliders push particles out and take the velocity into them */
+PetscErrorCode ClothEffectsConstrain(Cloth cloth)
+{
+  PetscScalar *x, *v;
+  PetscBool    any = PETSC_FALSE;
+
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next) any = (PetscBool)(any || e->constrain);
+  if (!any) PetscFunctionReturn(0);
+  PetscCall(VecGetArray(cloth->X, &x));
+  PetscCall(VecGetArray(cloth->V, &v));
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    if (!e->constrain) continue;
+    PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
+    PetscCall(e->constrain(e, cloth, x, v));
+    PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
+  }
+  PetscCall(VecRestoreArray(cloth->V, &v));
+  PetscCall(VecRestoreArray(cloth->X, &x));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsEnergy(Cloth cloth, const PetscReal *x, PetscReal *energy)
 {
   PetscFunctionBegin;
