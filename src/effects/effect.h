@@ -23,5 +23,10 @@ struct _ClothEffect {
 };
 
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Gravity(Cloth, ClothEffect);
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Drag(Cloth, ClothEffect);
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Wind(Cloth, ClothEffect);
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Plane(Cloth, ClothEffect);
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Sphere(Cloth, ClothEffect);
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Box(Cloth, ClothEffect);
 
 #endif

@@ -6,6 +6,11 @@ static const struct {
   PetscErrorCode (*create)(Cloth, ClothEffect);
 } registry[] = {
   {"gravity", ClothEffectCreate_Gravity},
+  {"drag",    ClothEffectCreate_Drag   },
+  {"wind",    ClothEffectCreate_Wind   },
+  {"plane",   ClothEffectCreate_Plane  },
+  {"sphere",  ClothEffectCreate_Sphere },
+  {"box",     ClothEffectCreate_Box    },
 };
 
 PetscErrorCode ClothEffectsCreate(Cloth cloth)
@@ -58,6 +63,7 @@ PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const Pets
 {
   PetscFunctionBegin;
   for (ClothEffect e = cloth->effects; e; e = e->next) {
+    if (!e->addforces) continue; /* a collider only constrains */
     PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
     PetscCall(e->addforces(e, cloth, x, v, f));
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));

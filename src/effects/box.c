@@ -1,0 +1,78 @@
+/* An axis-aligned box collider (a table): particles stay outside it. One inside is pushed out
+   through the nearest face. */
+#include "collide.h"
+
+typedef struct {
+  PetscReal    lo[3], hi[3];
+  ClothContact contact;
+} Box;
+
+static PetscErrorCode Constrain_Box(ClothEffect e, Cloth cloth, PetscReal *x, PetscReal *v)
+{
+  const Box      *box = (Box *)e->ctx;
+  const PetscReal t   = box->contact.thickness;
+
+  PetscFunctionBegin;
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    PetscReal depth = PETSC_MAX_REAL, n[3] = {0, 0, 0};
+    PetscInt  axis = -1, side = 0;
+    PetscBool inside = PETSC_TRUE;
+
+    if (cloth->pinned[l]) continue;
+    for (PetscInt k = 0; k < 3 && inside; k++) {
+      const PetscReal below = x[3 * l + k] - (box->lo[k] - t), above = (box->hi[k] + t) - x[3 * l + k];
+
+      inside = (PetscBool)(below > 0 && above > 0);
+      if (below < depth) {
+        depth = below;
+        axis  = k;
+        side  = -1;
+      }
+      if (above < depth) {
+        depth = above;
+        axis  = k;
+        side  = 1;
+      }
+    }
+    if (!inside) continue;
+    n[axis] = side;
+    ClothContactResolve(&box->contact, depth, n, &x[3 * l], &v[3 * l]);
+  }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Destroy_Box(ClothEffect e)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(e->ctx));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  Box      *box;
+  PetscInt  n = 3, m = 3;
+  PetscBool set_lo, set_hi;
+
+  PetscFunctionBegin;
+  PetscCall(PetscNew(&box));
+  box->lo[0] = 0.2;
+  box->lo[1] = 0.2;
+  box->lo[2] = -1.0;
+  box->hi[0] = 0.8;
+  box->hi[1] = 0.8;
+  box->hi[2] = -0.2;
+  PetscOptionsBegin(comm, NULL, "Box collider", "Cloth");
+  PetscCall(PetscOptionsRealArray("-hc_box_min", "The box's lowest corner x,y,z (m)", "", box->lo, &n, &set_lo));
+  PetscCall(PetscOptionsRealArray("-hc_box_max", "The box's highest corner x,y,z (m)", "", box->hi, &m, &set_hi));
+  PetscCall(ClothContactOptions(PetscOptionsObject, cloth, "box", &box->contact));
+  PetscOptionsEnd();
+  PetscCheck(!set_lo || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_box_min takes 3 values x,y,z, not %" PetscInt_FMT, n);
+  PetscCheck(!set_hi || m == 3, comm, PETSC_ERR_USER_INPUT, "-hc_box_max takes 3 values x,y,z, not %" PetscInt_FMT, m);
+  for (PetscInt k = 0; k < 3; k++) PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT, "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k], (double)box->hi[k]);
+  e->ctx       = box;
+  e->constrain = Constrain_Box;
+  e->destroy   = Destroy_Box;
+  PetscFunctionReturn(0);
+}

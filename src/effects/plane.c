@@ -1,0 +1,60 @@
+/* A plane collider (the ground, or an incline): particles stay on the side its normal points to */
+#include "collide.h"
+
+typedef struct {
+  PetscReal    point[3], n[3];
+  ClothContact contact;
+} Plane;
+
+static PetscErrorCode Constrain_Plane(ClothEffect e, Cloth cloth, PetscReal *x, PetscReal *v)
+{
+  const Plane *plane = (Plane *)e->ctx;
+
+  PetscFunctionBegin;
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    PetscReal height;
+
+    if (cloth->pinned[l]) continue;
+    height = (x[3 * l] - plane->point[0]) * plane->n[0] + (x[3 * l + 1] - plane->point[1]) * plane->n[1] + (x[3 * l + 2] - plane->point[2]) * plane->n[2];
+    ClothContactResolve(&plane->contact, plane->contact.thickness - height, plane->n, &x[3 * l], &v[3 * l]);
+  }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Destroy_Plane(ClothEffect e)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(e->ctx));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  Plane    *plane;
+  PetscInt  n = 3, m = 3;
+  PetscBool set_point, set_normal;
+  PetscReal len;
+
+  PetscFunctionBegin;
+  PetscCall(PetscNew(&plane));
+  plane->point[2] = -1.5;
+  plane->n[2]     = 1;
+  PetscOptionsBegin(comm, NULL, "Plane collider", "Cloth");
+  PetscCall(PetscOptionsRealArray("-hc_plane_point", "A point of the plane x,y,z (m)", "", plane->point, &n, &set_point));
+  PetscCall(PetscOptionsRealArray("-hc_plane_normal", "The plane's normal nx,ny,nz, towards the side particles stay on", "", plane->n, &m, &set_normal));
+  PetscCall(ClothContactOptions(PetscOptionsObject, cloth, "plane", &plane->contact));
+  PetscOptionsEnd();
+  PetscCheck(!set_point || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_plane_point takes 3 values x,y,z, not %" PetscInt_FMT, n);
+  PetscCheck(!set_normal || m == 3, comm, PETSC_ERR_USER_INPUT, "-hc_plane_normal takes 3 values nx,ny,nz, not %" PetscInt_FMT, m);
+  len = PetscSqrtReal(plane->n[0] * plane->n[0] + plane->n[1] * plane->n[1] + plane->n[2] * plane->n[2]);
+  PetscCheck(len > 0 && !PetscIsInfOrNanReal(len), comm, PETSC_ERR_USER_INPUT, "-hc_plane_normal must be a finite, non-zero vector");
+  for (PetscInt k = 0; k < 3; k++) {
+    PetscCheck(!PetscIsInfOrNanReal(plane->point[k]), comm, PETSC_ERR_USER_INPUT, "-hc_plane_point: component %" PetscInt_FMT " is not finite", k);
+    plane->n[k] /= len;
+  }
+  e->ctx       = plane;
+  e->constrain = Constrain_Plane;
+  e->destroy   = Destroy_Plane;
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,60 @@
+/* A sphere collider: particles stay outside it */
+#include "collide.h"
+
+typedef struct {
+  PetscReal    center[3], radius;
+  ClothContact contact;
+} Sphere;
+
+static PetscErrorCode Constrain_Sphere(ClothEffect e, Cloth cloth, PetscReal *x, PetscReal *v)
+{
+  const Sphere *sphere = (Sphere *)e->ctx;
+
+  PetscFunctionBegin;
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    PetscReal d[3], r, n[3];
+
+    if (cloth->pinned[l]) continue;
+    for (PetscInt k = 0; k < 3; k++) d[k] = x[3 * l + k] - sphere->center[k];
+    r = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (r >= sphere->radius + sphere->contact.thickness) continue;
+    /* at the very centre any direction will do: up */
+    for (PetscInt k = 0; k < 3; k++) n[k] = r > 0 ? d[k] / r : (k == 2);
+    ClothContactResolve(&sphere->contact, sphere->radius + sphere->contact.thickness - r, n, &x[3 * l], &v[3 * l]);
+  }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Destroy_Sphere(ClothEffect e)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(e->ctx));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  Sphere   *sphere;
+  PetscInt  n = 3;
+  PetscBool set;
+
+  PetscFunctionBegin;
+  PetscCall(PetscNew(&sphere));
+  sphere->center[0] = 0.5;
+  sphere->center[1] = 0.0;
+  sphere->center[2] = -0.8;
+  sphere->radius    = 0.25;
+  PetscOptionsBegin(comm, NULL, "Sphere collider", "Cloth");
+  PetscCall(PetscOptionsRealArray("-hc_sphere_center", "Centre of the sphere x,y,z (m)", "", sphere->center, &n, &set));
+  PetscCall(PetscOptionsReal("-hc_sphere_radius", "Radius of the sphere (m)", "", sphere->radius, &sphere->radius, NULL));
+  PetscCall(ClothContactOptions(PetscOptionsObject, cloth, "sphere", &sphere->contact));
+  PetscOptionsEnd();
+  PetscCheck(!set || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_sphere_center takes 3 values x,y,z, not %" PetscInt_FMT, n);
+  for (PetscInt k = 0; k < 3; k++) PetscCheck(!PetscIsInfOrNanReal(sphere->center[k]), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_center: component %" PetscInt_FMT " is not finite", k);
+  PetscCheck(sphere->radius > 0 && !PetscIsInfOrNanReal(sphere->radius), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_radius must be finite and positive, not %g", (double)sphere->radius);
+  e->ctx       = sphere;
+  e->constrain = Constrain_Sphere;
+  e->destroy   = Destroy_Sphere;
+  PetscFunctionReturn(0);
+}

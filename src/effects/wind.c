@@ -1,0 +1,130 @@
+/* Wind: an aerodynamic force on every triangle of the cloth's faces (a quad is two triangles,
+   split along its 0-2 diagonal), from the air's velocity relative to the triangle,
+     F = c A (n . u) n,   u = w(t) - (v_0 + v_1 + v_2)/3,
+   with A the triangle's area and n its unit normal (drag along the normal; no lift), shared
+   equally by its three corners. The wind w(t) = w0 (1 + a sin(2 pi f t)) gusts around w0.
+   With -hc_wind_implicit its velocity Jacobian, each corner's own block -(c A/9) n n^T, enters
+   the implicit rows (the coupling between a triangle's corners and the dependence of n on x are
+   left out). */
+#include "effect.h"
+
+typedef struct {
+  PetscReal w0[3], c, gust_amplitude, gust_frequency;
+  PetscBool implicit;
+} Wind;
+
+static void WindAt(const Wind *wind, PetscReal t, PetscReal w[3])
+{
+  const PetscReal s = 1 + wind->gust_amplitude * PetscSinReal(2 * PETSC_PI * wind->gust_frequency * t);
+
+  for (PetscInt k = 0; k < 3; k++) w[k] = s * wind->w0[k];
+}
+
+/* Triangle tri of local face f: its corners, area A, unit normal n and the normal component un of
+   the relative air velocity. False when it has no owned corner or no area. */
+static PetscBool TriangleAt(Cloth cloth, const PetscReal *x, const PetscReal *v, const PetscReal w[3], PetscInt f, PetscInt tri, PetscInt corner[3], PetscReal *A, PetscReal n[3], PetscReal *un)
+{
+  const PetscInt *face = &cloth->lfaces[cloth->face_size * f];
+  PetscReal       e1[3], e2[3], N[3];
+
+  corner[0] = face[0];
+  corner[1] = face[tri + 1];
+  corner[2] = face[tri + 2];
+  if (corner[0] >= cloth->nlocal && corner[1] >= cloth->nlocal && corner[2] >= cloth->nlocal) return PETSC_FALSE;
+  for (PetscInt k = 0; k < 3; k++) {
+    e1[k] = x[3 * corner[1] + k] - x[3 * corner[0] + k];
+    e2[k] = x[3 * corner[2] + k] - x[3 * corner[0] + k];
+  }
+  N[0] = 0.5 * (e1[1] * e2[2] - e1[2] * e2[1]);
+  N[1] = 0.5 * (e1[2] * e2[0] - e1[0] * e2[2]);
+  N[2] = 0.5 * (e1[0] * e2[1] - e1[1] * e2[0]);
+  *A   = PetscSqrtReal(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
+  if (*A == 0) return PETSC_FALSE;
+  *un = 0;
+  for (PetscInt k = 0; k < 3; k++) {
+    n[k] = N[k] / *A;
+    *un += n[k] * (w[k] - (v[3 * corner[0] + k] + v[3 * corner[1] + k] + v[3 * corner[2] + k]) / 3);
+  }
+  return PETSC_TRUE;
+}
+
+static PetscErrorCode AddForces_Wind(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+{
+  const Wind    *wind = (Wind *)e->ctx;
+  const PetscInt nl   = cloth->nlocal;
+  PetscReal      w[3];
+
+  PetscFunctionBegin;
+  WindAt(wind, cloth->time, w);
+  for (PetscInt face = 0; face < cloth->nlfaces; face++)
+    for (PetscInt tri = 0; tri < cloth->face_size - 2; tri++) {
+      PetscInt  corner[3];
+      PetscReal A, n[3], un;
+
+      if (!TriangleAt(cloth, x, v, w, face, tri, corner, &A, n, &un)) continue;
+      for (PetscInt c = 0; c < 3; c++)
+        if (corner[c] < nl)
+          for (PetscInt k = 0; k < 3; k++) f[3 * corner[c] + k] += wind->c * A * un * n[k] / 3;
+    }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode AddJacobian_Wind(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *Jx, PetscReal *Jv)
+{
+  const Wind    *wind = (Wind *)e->ctx;
+  const PetscInt nl   = cloth->nlocal;
+  PetscReal      w[3];
+
+  PetscFunctionBegin;
+  WindAt(wind, cloth->time, w);
+  for (PetscInt face = 0; face < cloth->nlfaces; face++)
+    for (PetscInt tri = 0; tri < cloth->face_size - 2; tri++) {
+      PetscInt  corner[3];
+      PetscReal A, n[3], un;
+
+      if (!TriangleAt(cloth, x, v, w, face, tri, corner, &A, n, &un)) continue;
+      for (PetscInt c = 0; c < 3; c++)
+        if (corner[c] < nl)
+          for (PetscInt i = 0; i < 3; i++)
+            for (PetscInt j = 0; j < 3; j++) Jv[9 * corner[c] + 3 * i + j] -= wind->c * A * n[i] * n[j] / 9;
+    }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Destroy_Wind(ClothEffect e)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(e->ctx));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  Wind     *wind;
+  PetscInt  n = 3;
+  PetscBool set;
+
+  PetscFunctionBegin;
+  PetscCall(PetscNew(&wind));
+  wind->w0[0] = 0;
+  wind->w0[1] = 5;
+  wind->c     = 0.5;
+  PetscOptionsBegin(comm, NULL, "Wind effect", "Cloth");
+  PetscCall(PetscOptionsRealArray("-hc_wind_velocity", "Mean wind velocity wx,wy,wz (m/s)", "", wind->w0, &n, &set));
+  PetscCheck(!set || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_wind_velocity takes 3 values wx,wy,wz, not %" PetscInt_FMT, n);
+  PetscCall(PetscOptionsReal("-hc_wind_coefficient", "Aerodynamic coefficient c (kg/(m^2 s)): F = c A (n.u) n per triangle", "", wind->c, &wind->c, NULL));
+  PetscCall(PetscOptionsReal("-hc_wind_gust_amplitude", "Gusts: w(t) = w0 (1 + a sin(2 pi f t)), the relative amplitude a", "", wind->gust_amplitude, &wind->gust_amplitude, NULL));
+  PetscCall(PetscOptionsReal("-hc_wind_gust_frequency", "Gusts: their frequency f (Hz)", "", wind->gust_frequency, &wind->gust_frequency, NULL));
+  PetscCall(PetscOptionsBool("-hc_wind_implicit", "Put the wind's velocity Jacobian into the implicit rows", "", wind->implicit, &wind->implicit, NULL));
+  PetscOptionsEnd();
+  for (PetscInt k = 0; k < 3; k++) PetscCheck(!PetscIsInfOrNanReal(wind->w0[k]), comm, PETSC_ERR_USER_INPUT, "-hc_wind_velocity: component %" PetscInt_FMT " is not finite", k);
+  PetscCheck(wind->c >= 0 && !PetscIsInfOrNanReal(wind->c), comm, PETSC_ERR_USER_INPUT, "-hc_wind_coefficient must be finite and non-negative, not %g", (double)wind->c);
+  PetscCheck(!PetscIsInfOrNanReal(wind->gust_amplitude), comm, PETSC_ERR_USER_INPUT, "-hc_wind_gust_amplitude must be finite, not %g", (double)wind->gust_amplitude);
+  PetscCheck(wind->gust_frequency >= 0 && !PetscIsInfOrNanReal(wind->gust_frequency), comm, PETSC_ERR_USER_INPUT, "-hc_wind_gust_frequency must be finite and non-negative, not %g", (double)wind->gust_frequency);
+  e->ctx         = wind;
+  e->addforces   = AddForces_Wind;
+  e->addjacobian = wind->implicit ? AddJacobian_Wind : NULL;
+  e->destroy     = Destroy_Wind;
+  PetscFunctionReturn(0);
+}
