@@ -144,6 +144,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscCall(PetscOptionsBool("-hc_test_jacobian", "Check the effects' Jacobian blocks against finite differences at set-up", "", cloth->test_jacobian, &cloth->test_jacobian, NULL));
   PetscCall(PetscOptionsBool("-hc_aij_fill", "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", "", cloth->aij_fill, &cloth->aij_fill, NULL));
   PetscCall(PetscOptionsBool("-hc_system_all_rows", "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)", "", cloth->all_rows, &cloth->all_rows, NULL));
   {
@@ -228,6 +229,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
   cloth->setupcalled = PETSC_TRUE;
   if (cloth->view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
+  if (cloth->test_jacobian) PetscCall(ClothEffectsTestJacobian(cloth));
   PetscFunctionReturn(0);
 }
 

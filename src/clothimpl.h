@@ -68,7 +68,7 @@ struct _p_Cloth {
   PetscReal           gravity[3];
   char                output[PETSC_MAX_PATH_LEN]; /* empty: no output */
   PetscInt            output_every;
-  PetscBool           monitor, view;
+  PetscBool           monitor, view, test_jacobian;
   ClothPartitioner    partitioner;
   PetscBool           ksp_fail_error;
   PetscBool           explicit_guess; /* dv0 = h M^-1 f, as in the paper */
@@ -182,6 +182,7 @@ PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscRe
 PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsTestJacobian(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);
 
 /* output (output.c) */

@@ -36,7 +36,7 @@ static PetscErrorCode Constrain_Box(ClothEffect e, Cloth cloth, PetscReal *x, Pe
     }
     if (!inside) continue;
     n[axis] = side;
-    ClothContactResolve(&box->contact, depth, n, &x[3 * l], &v[3 * l]);
+    ClothContactResolve(&box->contact, cloth->dt, depth, n, &x[3 * l], &v[3 * l]);
   }
   PetscFunctionReturn(0);
 }

@@ -1,7 +1,9 @@
 /* What the colliders share: push a particle out to the surface (plus the thickness) along the
    outward normal, take away the velocity into the surface (an inelastic contact), and apply
    Coulomb friction to the tangential velocity: the tangential speed drops by mu times the normal
-   speed removed, and stops when it is smaller (static friction). */
+   speed removed, and stops when it is smaller (static friction). The step has already moved the
+   particle by h v: the change friction makes to v is taken back from x too (x' = x + h v' holds),
+   so a particle held by static friction does not creep. */
 #ifndef CLOTH_COLLIDE_H
 #define CLOTH_COLLIDE_H
 
@@ -12,7 +14,7 @@ typedef struct {
 } ClothContact;
 
 /* depth > 0: the particle is that far inside the surface, along the unit outward normal n */
-static inline void ClothContactResolve(const ClothContact *contact, PetscReal depth, const PetscReal n[3], PetscReal x[3], PetscReal v[3])
+static inline void ClothContactResolve(const ClothContact *contact, PetscReal h, PetscReal depth, const PetscReal n[3], PetscReal x[3], PetscReal v[3])
 {
   PetscReal vn, vt[3], speed;
 
@@ -22,7 +24,12 @@ static inline void ClothContactResolve(const ClothContact *contact, PetscReal de
   if (vn >= 0) return; /* already leaving */
   for (PetscInt k = 0; k < 3; k++) vt[k] = v[k] - vn * n[k];
   speed = PetscSqrtReal(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
-  for (PetscInt k = 0; k < 3; k++) v[k] = speed > -contact->friction * vn ? vt[k] * (1 + contact->friction * vn / speed) : 0;
+  for (PetscInt k = 0; k < 3; k++) {
+    const PetscReal vnew = speed > -contact->friction * vn ? vt[k] * (1 + contact->friction * vn / speed) : 0;
+
+    x[k] += h * (vnew - vt[k]);
+    v[k] = vnew;
+  }
 }
 
 /* inside PetscOptionsBegin/End: -hc_NAME_friction and -hc_NAME_thickness */

@@ -113,6 +113,65 @@ PetscErrorCode ClothEffectsConstrain(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* -hc_test_jacobian: each owned particle's velocity block of the effects' Jacobian against central
+   differences of their forces, one particle and direction at a time (so the coupling between
+   particles, which the blocks leave out, does not enter). Prints the largest relative error. */
+PetscErrorCode ClothEffectsTestJacobian(Cloth cloth)
+{
+  const PetscInt     nl = cloth->nlocal, nt = nl + cloth->nghost;
+  Vec                Xl, Vl;
+  const PetscScalar *x, *vl;
+  PetscReal         *v, *Jx, *Jv, *fp, *fm, err = 0, scale = 0, global[2], local[2];
+  PetscBool          has;
+
+  PetscFunctionBegin;
+  PetscCall(ClothEffectsHaveJacobian(cloth, &has));
+  if (!has) {
+    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Effects' Jacobian test: no effect of this scene has a Jacobian\n"));
+    PetscFunctionReturn(0);
+  }
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothGhostUpdate(cloth, cloth->V));
+  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
+  PetscCall(VecGhostGetLocalForm(cloth->V, &Vl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  PetscCall(VecGetArrayRead(Vl, &vl));
+  PetscCall(PetscMalloc5(3 * nt, &v, 9 * nl, &Jx, 9 * nl, &Jv, 3 * nt, &fp, 3 * nt, &fm));
+  PetscCall(PetscArraycpy(v, vl, 3 * nt));
+  PetscCall(PetscArrayzero(Jx, 9 * nl));
+  PetscCall(PetscArrayzero(Jv, 9 * nl));
+  PetscCall(ClothEffectsAddJacobian(cloth, x, v, Jx, Jv));
+  for (PetscInt l = 0; l < nl; l++) {
+    for (PetscInt j = 0; j < 3; j++) {
+      const PetscReal eps = 1e-6 * (1 + PetscAbsReal(v[3 * l + j])), save = v[3 * l + j];
+
+      PetscCall(PetscArrayzero(fp, 3 * nt));
+      PetscCall(PetscArrayzero(fm, 3 * nt));
+      v[3 * l + j] = save + eps;
+      PetscCall(ClothEffectsAddForces(cloth, x, v, fp));
+      v[3 * l + j] = save - eps;
+      PetscCall(ClothEffectsAddForces(cloth, x, v, fm));
+      v[3 * l + j] = save;
+      for (PetscInt i = 0; i < 3; i++) {
+        const PetscReal fd = (fp[3 * l + i] - fm[3 * l + i]) / (2 * eps);
+
+        err   = PetscMax(err, PetscAbsReal(fd - Jv[9 * l + 3 * i + j]));
+        scale = PetscMax(scale, PetscAbsReal(fd));
+      }
+    }
+  }
+  PetscCall(PetscFree5(v, Jx, Jv, fp, fm));
+  PetscCall(VecRestoreArrayRead(Vl, &vl));
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(cloth->V, &Vl));
+  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  local[0] = err;
+  local[1] = scale;
+  PetscCall(MPIU_Allreduce(local, global, 2, MPIU_REAL, MPIU_MAX, PetscObjectComm((PetscObject)cloth)));
+  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Effects' Jacobian test: velocity blocks against finite differences, largest error %g relative to the largest entry %g: %g\n", (double)global[0], (double)global[1], (double)(global[1] > 0 ? global[0] / global[1] : global[0])));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsEnergy(Cloth cloth, const PetscReal *x, PetscReal *energy)
 {
   PetscFunctionBegin;

@@ -16,7 +16,7 @@ static PetscErrorCode Constrain_Plane(ClothEffect e, Cloth cloth, PetscReal *x, 
 
     if (cloth->pinned[l]) continue;
     height = (x[3 * l] - plane->point[0]) * plane->n[0] + (x[3 * l + 1] - plane->point[1]) * plane->n[1] + (x[3 * l + 2] - plane->point[2]) * plane->n[2];
-    ClothContactResolve(&plane->contact, plane->contact.thickness - height, plane->n, &x[3 * l], &v[3 * l]);
+    ClothContactResolve(&plane->contact, cloth->dt, plane->contact.thickness - height, plane->n, &x[3 * l], &v[3 * l]);
   }
   PetscFunctionReturn(0);
 }

@@ -20,7 +20,7 @@ static PetscErrorCode Constrain_Sphere(ClothEffect e, Cloth cloth, PetscReal *x,
     if (r >= sphere->radius + sphere->contact.thickness) continue;
     /* at the very centre any direction will do: up */
     for (PetscInt k = 0; k < 3; k++) n[k] = r > 0 ? d[k] / r : (k == 2);
-    ClothContactResolve(&sphere->contact, sphere->radius + sphere->contact.thickness - r, n, &x[3 * l], &v[3 * l]);
+    ClothContactResolve(&sphere->contact, cloth->dt, sphere->radius + sphere->contact.thickness - r, n, &x[3 * l], &v[3 * l]);
   }
   PetscFunctionReturn(0);
 }
