@@ -107,6 +107,8 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(PetscOptionsReal("-hc_hybrid_threshold", "Bound on kappa = (h/m)(k_s h + 2 k_d) below which a particle's springs are explicit", "", cloth->threshold, &cloth->threshold, NULL));
   PetscCall(PetscOptionsString("-hc_output", "HDF5 output file (an XDMF file is written beside it); none for no output", "", output, output, sizeof(output), NULL));
   PetscCall(PetscOptionsInt("-hc_output_every", "Write positions and velocities every K steps", "", cloth->output_every, &cloth->output_every, NULL));
+  PetscCall(PetscOptionsString("-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)", "", cloth->mesh_file, cloth->mesh_file, sizeof(cloth->mesh_file), &set));
+  PetscCheck(!set || cloth->mesh_file[0], comm, PETSC_ERR_USER_INPUT, "-hc_mesh needs a file name (a Wavefront OBJ file)");
   PetscCall(PetscOptionsInt("-hc_nx", "Grid particles along the width", "", cloth->nx, &cloth->nx, NULL));
   PetscCall(PetscOptionsInt("-hc_ny", "Grid particles along the height", "", cloth->ny, &cloth->ny, NULL));
   PetscCall(PetscOptionsReal("-hc_width", "Cloth width (m)", "", cloth->width, &cloth->width, NULL));
@@ -125,7 +127,9 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(PetscOptionsReal("-hc_kbend", "Bending spring stiffness (N/m); 0 makes bending springs inert", "", cloth->material[CLOTH_BENDING].k, &cloth->material[CLOTH_BENDING].k, NULL));
   PetscCall(PetscOptionsReal("-hc_kd", "Damping coefficient along every spring (N s/m)", "", cloth->material[CLOTH_STRUCTURAL].kd, &cloth->material[CLOTH_STRUCTURAL].kd, &set));
   if (set) cloth->material[CLOTH_SHEAR].kd = cloth->material[CLOTH_BENDING].kd = cloth->material[CLOTH_STRUCTURAL].kd;
-  PetscCall(PetscOptionsString("-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", "", cloth->pin_names, cloth->pin_names, sizeof(cloth->pin_names), NULL));
+  PetscCall(PetscOptionsString("-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", "", cloth->pin_names, cloth->pin_names, sizeof(cloth->pin_names), &set));
+  /* the names are the grid's corners and edges: a mesh file pins by -hc_pin_indices only */
+  if (cloth->mesh_file[0] && !set) PetscCall(PetscStrncpy(cloth->pin_names, "none", sizeof(cloth->pin_names)));
   npin = (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins);
   n = 3;
   PetscCall(PetscOptionsRealArray("-hc_pin_velocity", "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "", cloth->pin_velocity, &n, &set));
@@ -170,14 +174,14 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCheck(cloth->steps > 0, comm, PETSC_ERR_USER_INPUT, "-hc_steps must be positive, not %" PetscInt_FMT, cloth->steps);
   PetscCheck(cloth->output_every > 0, comm, PETSC_ERR_USER_INPUT, "-hc_output_every must be positive, not %" PetscInt_FMT, cloth->output_every);
   PetscCall(CheckPositive(comm, "-hc_hybrid_threshold", cloth->threshold, PETSC_TRUE));
-  if (!cloth->user_mesh) {
+  if (!cloth->user_mesh && !cloth->mesh_file[0]) { /* the grid's own options */
     PetscCheck(cloth->nx >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_nx must be at least 2, not %" PetscInt_FMT, cloth->nx);
     PetscCheck(cloth->ny >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_ny must be at least 2, not %" PetscInt_FMT, cloth->ny);
     PetscCheck((PetscReal)cloth->nx * cloth->ny < PETSC_MAX_INT / 16, comm, PETSC_ERR_USER_INPUT, "-hc_nx %" PetscInt_FMT " x -hc_ny %" PetscInt_FMT " is too many particles for 32-bit indices", cloth->nx, cloth->ny);
     PetscCall(CheckPositive(comm, "-hc_width", cloth->width, PETSC_FALSE));
     PetscCall(CheckPositive(comm, "-hc_height", cloth->height, PETSC_FALSE));
-    if (cloth->particle_mass <= 0) PetscCall(CheckPositive(comm, "-hc_density", cloth->density, PETSC_FALSE));
   }
+  if (!cloth->user_mesh && cloth->particle_mass <= 0) PetscCall(CheckPositive(comm, "-hc_density", cloth->density, PETSC_FALSE));
   PetscCall(CheckPositive(comm, "-hc_initial_stretch", cloth->initial_stretch, PETSC_FALSE));
   for (PetscInt c = 0; c < 3; c++) PetscCheck(!PetscIsInfOrNanReal(cloth->origin[c]), comm, PETSC_ERR_USER_INPUT, "-hc_origin: component %" PetscInt_FMT " is not finite", c);
   PetscCall(CheckPositive(comm, "-hc_ks", cloth->material[CLOTH_STRUCTURAL].k, PETSC_FALSE));
@@ -201,7 +205,8 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   if (cloth->setupcalled) PetscFunctionReturn(0);
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
-  if (!cloth->user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));
+  if (cloth->mesh_file[0]) PetscCall(ClothMeshCreateOBJ(cloth, cloth->mesh_file, &cloth->mesh));
+  else if (!cloth->user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));
   PetscCheck(cloth->mesh.np > 0, comm, PETSC_ERR_USER_INPUT, "The cloth has no particles");
   cloth->np_global     = cloth->mesh.np;
   cloth->nfaces_global = cloth->mesh.nfaces;

@@ -78,6 +78,7 @@ struct _p_Cloth {
   /* the mesh, and who owns what */
   ClothMesh mesh;
   PetscBool user_mesh;
+  char      mesh_file[PETSC_MAX_PATH_LEN]; /* -hc_mesh: an OBJ file instead of the grid; empty: the grid */
   PetscInt  nlocal, nghost, rstart; /* owned particles, ghosts, first owned global index */
   PetscInt *ghosts;                 /* global indices of ghosts */
   PetscInt *input_of_global;        /* natural (input) index of each owned and ghost particle */
@@ -140,6 +141,7 @@ PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOT
 
 /* mesh sources */
 PETSC_INTERN PetscErrorCode ClothMeshCreateGrid(Cloth, ClothMesh *);
+PETSC_INTERN PetscErrorCode ClothMeshCreateOBJ(Cloth, const char[], ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshDestroy(ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshApplyPins(Cloth, ClothMesh *);
 
@@ -183,6 +185,7 @@ PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsTestJacobian(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsWriteShapes(Cloth, PetscErrorCode (*)(Cloth, const char *, const void *, void *), void *);
 PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);
 
 /* output (output.c) */

@@ -98,7 +98,7 @@ PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
     PetscBool match = PETSC_FALSE;
     PetscInt  k;
 
-    PetscCheck(!cloth->user_mesh || !strcmp(tok, "none"), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins %s: named pins need the grid mesh; use -hc_pin_indices with a given mesh", tok);
+    PetscCheck((!cloth->user_mesh && !cloth->mesh_file[0]) || !strcmp(tok, "none"), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins %s: named pins need the grid mesh; use -hc_pin_indices with a given mesh or -hc_mesh", tok);
     for (k = 0; k < (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins) && !match; k++) PetscCall(PetscStrcmp(tok, pins[k].name, &match));
     PetscCheck(match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins: unknown pin name '%s'; use top_left, top_right, bottom_left, bottom_right, top, bottom, left, right or none", tok);
     k--;

@@ -8,6 +8,7 @@
    rewritten (write, then rename) after every output step, so a run that stops early leaves a
    file that opens, holds every step written so far, and says it is incomplete. */
 #include "clothimpl.h"
+#include "effects/effect.h"
 #include <hdf5.h>
 
 #if defined(PETSC_USE_64BIT_INDICES)
@@ -115,6 +116,29 @@ static PetscErrorCode WriteMesh(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* /colliders/<name>: the collider's type and shape, for pictures (docs/output.md) */
+static PetscErrorCode WriteShape(Cloth cloth, const char *name, const void *s, void *ctx)
+{
+  const ClothShape *shape = (const ClothShape *)s;
+  hid_t             colliders = *(hid_t *)ctx, group;
+
+  PetscFunctionBegin;
+  group = H5Gcreate2(colliders, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(group, "create a collider group");
+  PetscCall(WriteStringAttribute(cloth, group, "type", shape->type));
+  for (PetscInt i = 0; i < shape->n; i++) {
+    const hsize_t cols = shape->cols[i] > 1 ? (hsize_t)shape->cols[i] : 1, dims[2] = {(hsize_t)shape->lens[i] / cols, cols};
+    hid_t         space = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), attr = H5Acreate2(group, shape->names[i], H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
+
+    OUTCHECK(attr, "create a collider attribute");
+    OUTCHECK(H5Awrite(attr, H5T_NATIVE_DOUBLE, shape->values[i]), "write a collider attribute");
+    H5Aclose(attr);
+    H5Sclose(space);
+  }
+  H5Gclose(group);
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothOutputOpen(Cloth cloth)
 {
   MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
@@ -175,6 +199,10 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
 
   group = H5Gcreate2(cloth->out->file, "steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(group, "create /steps");
+  H5Gclose(group);
+  group = H5Gcreate2(cloth->out->file, "colliders", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  OUTCHECK(group, "create /colliders");
+  PetscCall(ClothEffectsWriteShapes(cloth, WriteShape, &group));
   H5Gclose(group);
 
   /* /stats: an extendible table of compound rows */

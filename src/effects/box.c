@@ -41,6 +41,27 @@ static PetscErrorCode Constrain_Box(ClothEffect e, Cloth cloth, PetscReal *x, Pe
   PetscFunctionReturn(0);
 }
 
+/* a mesh of its 8 corners (corner k has bit 0, 1, 2 of k for x, y, z at hi) and 6 quad faces */
+static PetscErrorCode Shape_Box(ClothEffect e, ClothShape *shape)
+{
+  const Box     *box      = (Box *)e->ctx;
+  const PetscInt faces[24] = {0, 1, 3, 2, 4, 5, 7, 6, 0, 1, 5, 4, 2, 3, 7, 6, 0, 2, 6, 4, 1, 3, 7, 5};
+
+  PetscFunctionBegin;
+  shape->type     = "mesh";
+  shape->n        = 2;
+  shape->names[0] = "vertices";
+  shape->lens[0]  = 24;
+  shape->cols[0]  = 3;
+  shape->names[1] = "faces";
+  shape->lens[1]  = 24;
+  shape->cols[1]  = 4;
+  for (PetscInt k = 0; k < 8; k++)
+    for (PetscInt c = 0; c < 3; c++) shape->values[0][3 * k + c] = (k >> c) & 1 ? box->hi[c] : box->lo[c];
+  for (PetscInt i = 0; i < 24; i++) shape->values[1][i] = faces[i];
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode Destroy_Box(ClothEffect e)
 {
   PetscFunctionBegin;
@@ -73,6 +94,7 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   for (PetscInt k = 0; k < 3; k++) PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT, "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k], (double)box->hi[k]);
   e->ctx       = box;
   e->constrain = Constrain_Box;
+  e->shape     = Shape_Box;
   e->destroy   = Destroy_Box;
   PetscFunctionReturn(0);
 }

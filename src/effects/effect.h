@@ -5,6 +5,17 @@
 
 #include "../clothimpl.h"
 
+/* A collider's shape, as the output's /colliders/<name> group describes it (docs/output.md):
+   a type and up to four named real arrays stored as attributes */
+typedef struct {
+  const char *type; /* "sphere", "plane" or "mesh" */
+  PetscInt    n;
+  const char *names[4];
+  PetscInt    lens[4];
+  PetscInt    cols[4]; /* > 1: the array is lens/cols rows of cols values */
+  PetscReal   values[4][24];
+} ClothShape;
+
 struct _ClothEffect {
   char          name[64];
   PetscLogEvent event;
@@ -16,6 +27,8 @@ struct _ClothEffect {
   PetscErrorCode (*addjacobian)(ClothEffect, Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
   /* after the update: move owned particles out of the effect (colliders), x and v owned only */
   PetscErrorCode (*constrain)(ClothEffect, Cloth, PetscReal *, PetscReal *);
+  /* a collider's shape for the output (NULL: not a collider) */
+  PetscErrorCode (*shape)(ClothEffect, ClothShape *);
   /* this rank's share of the effect's potential energy (NULL: none) */
   PetscErrorCode (*energy)(ClothEffect, Cloth, const PetscReal *, PetscReal *);
   PetscErrorCode (*destroy)(ClothEffect);

@@ -172,6 +172,21 @@ PetscErrorCode ClothEffectsTestJacobian(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* Hands each collider's name and shape to the writer */
+PetscErrorCode ClothEffectsWriteShapes(Cloth cloth, PetscErrorCode (*write)(Cloth, const char *, const void *, void *), void *ctx)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    ClothShape shape;
+
+    if (!e->shape) continue;
+    PetscCall(PetscMemzero(&shape, sizeof(shape)));
+    PetscCall(e->shape(e, &shape));
+    PetscCall(write(cloth, e->name, &shape, ctx));
+  }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsEnergy(Cloth cloth, const PetscReal *x, PetscReal *energy)
 {
   PetscFunctionBegin;

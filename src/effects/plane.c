@@ -21,6 +21,24 @@ static PetscErrorCode Constrain_Plane(ClothEffect e, Cloth cloth, PetscReal *x, 
   PetscFunctionReturn(0);
 }
 
+static PetscErrorCode Shape_Plane(ClothEffect e, ClothShape *shape)
+{
+  const Plane *plane = (Plane *)e->ctx;
+
+  PetscFunctionBegin;
+  shape->type     = "plane";
+  shape->n        = 2;
+  shape->names[0] = "point";
+  shape->lens[0]  = 3;
+  shape->names[1] = "normal";
+  shape->lens[1]  = 3;
+  for (PetscInt k = 0; k < 3; k++) {
+    shape->values[0][k] = plane->point[k];
+    shape->values[1][k] = plane->n[k];
+  }
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode Destroy_Plane(ClothEffect e)
 {
   PetscFunctionBegin;
@@ -55,6 +73,7 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   }
   e->ctx       = plane;
   e->constrain = Constrain_Plane;
+  e->shape     = Shape_Plane;
   e->destroy   = Destroy_Plane;
   PetscFunctionReturn(0);
 }

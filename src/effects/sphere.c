@@ -25,6 +25,22 @@ static PetscErrorCode Constrain_Sphere(ClothEffect e, Cloth cloth, PetscReal *x,
   PetscFunctionReturn(0);
 }
 
+static PetscErrorCode Shape_Sphere(ClothEffect e, ClothShape *shape)
+{
+  const Sphere *sphere = (Sphere *)e->ctx;
+
+  PetscFunctionBegin;
+  shape->type     = "sphere";
+  shape->n        = 2;
+  shape->names[0] = "center";
+  shape->lens[0]  = 3;
+  shape->names[1] = "radius";
+  shape->lens[1]  = 1;
+  for (PetscInt k = 0; k < 3; k++) shape->values[0][k] = sphere->center[k];
+  shape->values[1][0] = sphere->radius;
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode Destroy_Sphere(ClothEffect e)
 {
   PetscFunctionBegin;
@@ -55,6 +71,7 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   PetscCheck(sphere->radius > 0 && !PetscIsInfOrNanReal(sphere->radius), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_radius must be finite and positive, not %g", (double)sphere->radius);
   e->ctx       = sphere;
   e->constrain = Constrain_Sphere;
+  e->shape     = Shape_Sphere;
   e->destroy   = Destroy_Sphere;
   PetscFunctionReturn(0);
 }

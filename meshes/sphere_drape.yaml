@@ -1,0 +1,20 @@
+# A cloth dropped onto a sphere (a ball collider), sliding off where friction lets it.
+hc_integrator: hybrid
+hc_nx: 32
+hc_ny: 32
+hc_orientation: horizontal
+hc_origin: 0,-0.5,0
+hc_pins: none
+hc_ks: 25
+hc_kc: 250
+hc_kshear: 10
+hc_kbend: 0.5
+hc_kd: 0.005
+hc_dt: 1e-3
+hc_steps: 2000
+hc_output_every: 25
+hc_effects: gravity,sphere
+hc_sphere_center: 0.5,0,-0.5
+hc_sphere_radius: 0.3
+hc_sphere_friction: 0.3
+hc_output: sphere_drape.h5

@@ -1,0 +1,74 @@
+"""Runs every scene of meshes/*.yaml, draws a late frame of each into docs/images/, and writes
+docs/scenes.md: what each scene is (its file's first comment), the command that runs it, the
+picture, and what the run measured. A figure-maker, not a test (tests/test_scenes.py smoke-runs
+every scene)."""
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+
+import hycloth
+
+REPO = Path(__file__).resolve().parent.parent
+HYCLOTH = REPO / "build" / "hycloth"
+PYTHON = REPO / "build" / "venv" / "bin" / "python"
+# the paper's scenes first, then ours; the default scene is meshes/hanging.yaml
+ORDER = ["pendulum", "drape_25x9", "drape_32x32", "flag", "tablecloth", "sphere_drape", "hanging"]
+
+
+def describe(scene):
+    lines = []
+    for line in scene.read_text().splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("# ").rstrip())
+    return " ".join(lines)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--work", type=Path, default=REPO / "build" / "scenes", help="where the runs write (default build/scenes)")
+    args = p.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    images = REPO / "docs" / "images"
+    images.mkdir(parents=True, exist_ok=True)
+    scenes = sorted((REPO / "meshes").glob("*.yaml"), key=lambda s: ORDER.index(s.stem) if s.stem in ORDER else len(ORDER))
+    text = ["# Scenes", "",
+            f"Made by `scripts/scenes` on this machine: do not edit by hand. Each scene is a YAML file of options in `meshes/`, "
+            "run from the repository's top directory with the command shown (its output lands in the working directory); "
+            "any value can be overridden after the file, e.g. `-hc_steps 500`. The pictures are a late frame drawn by "
+            "`python -m hycloth render`, coloured by the strain of the structural springs, or, where it says so, by "
+            "implicit (red) and explicit (blue) particles.", ""]
+    for scene in scenes:
+        out = args.work / f"{scene.stem}.h5"
+        start = time.perf_counter()
+        subprocess.run([str(HYCLOTH), "-options_file_yaml", str(scene), "-hc_output", str(out)], check=True, stdout=subprocess.DEVNULL, cwd=args.work)
+        wall = time.perf_counter() - start
+        coloring = "implicit" if scene.stem in ("flag", "pendulum") else "strain"
+        png = images / f"{scene.stem}.png"
+        subprocess.run([str(PYTHON), "-m", "hycloth", "render", str(out), "-o", str(png), "--size", "800x600", "--color", coloring],
+                       check=True, stdout=subprocess.DEVNULL)
+        with hycloth.open(out) as run:
+            effects = run.options.get("hc_effects", "gravity")  # the options as the run read them
+        with h5py.File(out, "r") as f:
+            s = f["stats"][:]
+            free = f.attrs["particles"] - len(f["mesh/pinned"])
+            springs = f.attrs["springs_structural"] + f.attrs["springs_shear"] + f.attrs["springs_bending"]
+            row = (f"{f.attrs['particles']} particles, {springs} springs; {f.attrs['integrator'].decode()}, dt {f.attrs['dt']:g} s, "
+                   f"{len(s)} steps ({s['time'][-1]:g} s simulated) in {wall:.1f} s of wall time on 1 rank; effects: {effects}. "
+                   f"Implicit particles: {100 * s['implicit_particles'].mean() / free:.1f}% on average "
+                   f"(from {100 * s['implicit_particles'].min() / free:.1f}% to {100 * s['implicit_particles'].max() / free:.1f}%), "
+                   f"in {s['subregions'].mean():.2f} subregions on average (at most {s['subregions'].max()}); "
+                   f"KSP iterations {s['ksp_iterations'].mean():.1f} on average, {s['ksp_iterations'].max()} at most.")
+        text += [f"## {scene.stem}", "", describe(scene), "", "```", f"build/hycloth -options_file_yaml meshes/{scene.name}", "```", "",
+                 row, "", f"![{scene.stem}](images/{scene.stem}.png)" + (" (implicit red, explicit blue)" if coloring == "implicit" else ""), ""]
+        print(f"{scene.stem}: {wall:.1f} s", flush=True)
+    (REPO / "docs" / "scenes.md").write_text("\n".join(text))
+    print(f"wrote {REPO / 'docs' / 'scenes.md'}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
