@@ -115,7 +115,7 @@ def parser():
 
     render = commands.add_parser(
         "render", help="draw the cloth of an output step as a PNG, or every step as a movie",
-        description="Draw the cloth as lit quads in 3D, with its pinned particles and the scene's colliders. "
+        description="Draw the cloth as lit faces (quads or triangles) in 3D, with its pinned particles and the scene's colliders. "
                     "Colouring by rank or implicit uses the per-step datasets /steps/NNNNNN/rank and implicit.")
     render.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
     render.add_argument("-o", "--output", metavar="FRAME.png", help="the frame, as PNG")

@@ -1,6 +1,6 @@
-"""Pictures of a run: the cloth as lit quads in 3D, coloured by strain, by implicit/explicit, by
-rank, or plain, with its pinned particles and its colliders (when the file has them); one frame
-as a PNG, or every output step as an animated GIF or a video.
+"""Pictures of a run: the cloth as lit faces (quads or triangles) in 3D, coloured by strain, by
+implicit/explicit, by rank, or plain, with its pinned particles and its colliders (when the file
+has them); one frame as a PNG, or every output step as an animated GIF or a video.
 
 Drawn with matplotlib's Agg canvas directly (no pyplot, no display, the user's backend left
 alone)."""
@@ -30,9 +30,10 @@ AMBIENT = 0.35  # so that faces edge-on to the light still show their colour
 MIN_STRAIN_SCALE = 1e-3  # a cloth at rest is drawn neutral, not on a scale of round-off
 
 
-class QuadStrain:
+class FaceStrain:
     """Strain of each display face: the mean of (length / rest length - 1) over the structural
-    springs along its four edges (faces with none of them read 0)."""
+    springs along its edges (faces with none of them read 0; a triangle split from a quad has
+    its diagonal, a shear spring, left out)."""
 
     def __init__(self, mesh):
         structural = mesh.springs[mesh.spring_family == 0]
@@ -42,8 +43,8 @@ class QuadStrain:
         self.springs, sorted_keys = structural[order], keys[order]
         rest = mesh.rest_position
         self.rest = np.linalg.norm(rest[self.springs[:, 0]] - rest[self.springs[:, 1]], axis=1)
-        q = mesh.quads
-        edges = edge_keys(q, np.roll(q, -1, axis=1), n)  # (nq, 4): edges 01, 12, 23, 30
+        q = mesh.faces
+        edges = edge_keys(q, np.roll(q, -1, axis=1), n)  # (nf, size): edges 01, 12, ..., back to 0
         if len(sorted_keys):
             self.edge_spring = np.minimum(np.searchsorted(sorted_keys, edges), len(sorted_keys) - 1)
             self.found = sorted_keys[self.edge_spring] == edges
@@ -61,6 +62,9 @@ class QuadStrain:
         return np.divide(per_edge.sum(axis=1), count, out=np.zeros(len(count)), where=count > 0)
 
 
+QuadStrain = FaceStrain  # its name when every face was a quad
+
+
 def edge_keys(a, b, n):
     """One integer per unordered pair of particles."""
     a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
@@ -69,7 +73,10 @@ def edge_keys(a, b, n):
 
 def lit(rgba, corners):
     """Face colours dimmed by a fixed light (two-sided: cloth has no inside)."""
-    normals = np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])
+    if corners.shape[1] == 3:
+        normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    else:  # the diagonals' cross product: a quad's mean normal, even when it is not flat
+        normals = np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     normals = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
     intensity = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
@@ -97,8 +104,8 @@ class FrameDrawer:
     def __init__(self, results, steps, coloring="strain", size=(1024, 768), dpi=100):
         check_coloring(results, coloring)
         self.results, self.coloring = results, coloring
-        self.quads = results.mesh.quads
-        self.strain = QuadStrain(results.mesh)
+        self.faces = results.mesh.faces
+        self.strain = FaceStrain(results.mesh)
         self.figure = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
         FigureCanvasAgg(self.figure)
         self.ax = self.figure.add_subplot(projection="3d")
@@ -122,13 +129,13 @@ class FrameDrawer:
                            loc="upper left", fontsize="small")
 
     def face_colors(self, step, positions):
-        nq = len(self.quads)
+        nq = len(self.faces)
         if self.coloring == "strain":
             return self.cmap(self.norm(self.strain(positions)))
         if self.coloring == "plain":
             return np.tile(colors.to_rgba(PLAIN), (nq, 1))
         per_particle = self.results.step_field(STEP_FIELD[self.coloring], step).reshape(-1)
-        corners = per_particle[self.quads]
+        corners = per_particle[self.faces]
         if self.coloring == "implicit":
             # a face is as implicit as the share of its corners that are
             share = (corners != 0).mean(axis=1)[:, None]
@@ -143,7 +150,7 @@ class FrameDrawer:
         # remove the previous frame's artists but keep the axes, the legend and the colour bar
         for artist in list(ax.collections) + list(ax.lines):
             artist.remove()
-        corners = positions[self.quads]
+        corners = positions[self.faces]
         shaded = lit(self.face_colors(step, positions), corners)
         # edges in the face's own colour: no light seams between neighbouring faces
         faces = Poly3DCollection(corners, facecolors=shaded, edgecolors=shaded, linewidths=0.3)

@@ -10,7 +10,9 @@ import numpy as np
 
 FORMAT = "hycloth 1"
 FAMILIES = ("structural", "shear", "bending")
-MESH_DATASETS = ("rest_position", "mass", "springs", "spring_family", "quads", "pinned")
+MESH_DATASETS = ("rest_position", "mass", "springs", "spring_family", "pinned")
+# the display faces: quads for a grid or an all-quad mesh file, triangles for any other mesh
+FACE_DATASETS = {"quads": 4, "triangles": 3}
 ROOT_ATTRIBUTES = ("complete", "particles", "integrator", "dt", "steps", "output_every", "ranks", "options")
 
 
@@ -58,14 +60,29 @@ def parse_options(options_text):
 
 class Mesh:
     """The cloth as set up: rest_position (np, 3), mass (np), springs (ns, 2) with
-    spring_family (ns; 0 structural, 1 shear, 2 bending), quads (nq, 4), pinned (indices)."""
+    spring_family (ns; 0 structural, 1 shear, 2 bending), faces (nf, face_size: 4 for /mesh/quads,
+    3 for /mesh/triangles), pinned (indices). quads is faces when they are quads."""
 
     def __init__(self, group):
         for name in MESH_DATASETS:
             setattr(self, name, group[name][()])
         self.springs = self.springs.reshape(-1, 2)
-        self.quads = self.quads.reshape(-1, 4)
         self.pinned = self.pinned.reshape(-1)
+        name = next(name for name in FACE_DATASETS if name in group)
+        self.face_size = FACE_DATASETS[name]
+        self.faces = group[name][()].reshape(-1, self.face_size)
+
+    @property
+    def quads(self):
+        """The display faces of a quad mesh (nq, 4); a triangle mesh has none: use faces."""
+        if self.face_size != 4:
+            raise AttributeError(f"this mesh's display faces are triangles, not quads: use mesh.faces ({len(self.faces)}, 3)")
+        return self.faces
+
+    @property
+    def face_kind(self):
+        """'quads' or 'triangles', as the file names its dataset."""
+        return "quads" if self.face_size == 4 else "triangles"
 
     @property
     def particles(self):
@@ -98,6 +115,8 @@ class Results:
         f, path = self._file, self.path
         missing = [name for name in ROOT_ATTRIBUTES if name not in f.attrs]
         missing += [f"/mesh/{name}" for name in MESH_DATASETS if f"mesh/{name}" not in f]
+        if not any(f"mesh/{name}" in f for name in FACE_DATASETS):
+            missing.append("/mesh/quads (or /mesh/triangles)")
         missing += [name for name in ("/steps", "/stats") if name not in f]
         if missing:
             raise ResultsError(f"{path} is incomplete or damaged hycloth output: it has no {', '.join(missing)}")
@@ -263,7 +282,7 @@ class Results:
         stats, steps = self.stats, self.steps
         lines = [
             f"{self.path}: {FORMAT if self.complete else FORMAT + ', INCOMPLETE (the run did not finish)'}",
-            f"  {self.particles} particles ({len(self.mesh.pinned)} pinned), {len(self.mesh.quads)} quads; springs "
+            f"  {self.particles} particles ({len(self.mesh.pinned)} pinned), {len(self.mesh.faces)} {self.mesh.face_kind}; springs "
             + ", ".join(f"{n} {name}" for n, name in zip(counts, FAMILIES)),
             f"  {self.integrator}, dt {self.dt:g}, {self.requested_steps} steps requested on {self.ranks} rank(s); "
             f"{len(steps)} output steps, {steps[0]} to {steps[-1]} (t = {self.time(steps[-1]):g} s)",
