@@ -16,7 +16,7 @@ REPO = Path(__file__).resolve().parent.parent
 HYCLOTH = REPO / "build" / "hycloth"
 PYTHON = REPO / "build" / "venv" / "bin" / "python"
 # the paper's scenes first, then ours; the default scene is meshes/hanging.yaml
-ORDER = ["pendulum", "drape_25x9", "drape_32x32", "flag", "tablecloth", "sphere_drape", "hanging"]
+ORDER = ["pendulum", "drape_25x9", "drape_32x32", "flag", "tablecloth", "flag_hem", "sphere_drape", "hanging"]
 
 
 def describe(scene):
@@ -47,7 +47,7 @@ def main():
         start = time.perf_counter()
         subprocess.run([str(HYCLOTH), "-options_file_yaml", str(scene), "-hc_output", str(out)], check=True, stdout=subprocess.DEVNULL, cwd=args.work)
         wall = time.perf_counter() - start
-        coloring = "implicit" if scene.stem in ("flag", "pendulum") else "strain"
+        coloring = "implicit" if scene.stem in ("flag", "pendulum", "flag_hem") else "strain"
         png = images / f"{scene.stem}.png"
         subprocess.run([str(PYTHON), "-m", "hycloth", "render", str(out), "-o", str(png), "--size", "800x600", "--color", coloring],
                        check=True, stdout=subprocess.DEVNULL)

@@ -191,6 +191,9 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(CheckPositive(comm, "-hc_kd", cloth->material[CLOTH_STRUCTURAL].kd, PETSC_TRUE));
   cloth->material[CLOTH_SHEAR].kc   = cloth->material[CLOTH_SHEAR].k;
   cloth->material[CLOTH_BENDING].kc = cloth->material[CLOTH_BENDING].k;
+  PetscObjectOptionsBegin((PetscObject)cloth);
+  PetscCall(ClothRegionsSetFromOptions(PetscOptionsObject, cloth));
+  PetscOptionsEnd();
   PetscCall(ClothEffectsDestroy(cloth));
   PetscCall(ClothEffectsCreate(cloth));
   PetscFunctionReturn(0);
@@ -212,6 +215,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   cloth->nfaces_global = cloth->mesh.nfaces;
   cloth->face_size     = cloth->mesh.face_size;
   for (PetscInt p = 0; p < cloth->mesh.np; p++) PetscCall(CheckPositive(comm, "particle mass", cloth->mesh.mass[p], PETSC_FALSE));
+  PetscCall(ClothMeshApplyRegions(cloth, &cloth->mesh));
   PetscCall(ClothMeshApplyPins(cloth, &cloth->mesh));
   cloth->npinned_global = 0;
   for (PetscInt p = 0; p < cloth->mesh.np; p++) cloth->npinned_global += cloth->mesh.pinned[p];
@@ -422,7 +426,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(PetscFree(c->lfaces));
   PetscCall(PetscFree(c->ghosts));
   PetscCall(PetscFree3(c->input_of_global, c->mass, c->pinned));
-  PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit));
+  PetscCall(PetscFree5(c->springs.ends, c->springs.family, c->springs.rest, c->springs.implicit, c->springs.region));
   PetscCall(PetscFree4(c->kappa, c->row, c->implicit_prev, c->implicit_particle));
   PetscCall(PetscFree(c->crossing));
   PetscCall(PetscFree(c->aij_pos));

@@ -18,6 +18,7 @@ typedef struct {
   PetscInt           nfaces;    /* display faces (and the wind's surface) */
   PetscInt           face_size; /* 4: quads, 3: triangles */
   PetscInt          *faces;     /* face_size indices each */
+  PetscInt          *region;    /* per particle: its material region, 0 for none (material.c) */
 } ClothMesh;
 
 /* Material of one spring family: stretch stiffness k, compression stiffness kc (structural only;
@@ -34,7 +35,16 @@ typedef struct {
   ClothSpringFamily *family;
   PetscReal         *rest;
   PetscBool         *implicit; /* this step's verdict of the criterion */
+  PetscInt          *region;   /* material region, 0: the cloth's own */
 } ClothLocalSprings;
+
+/* A grid rectangle with a material of its own (material.c) */
+#define CLOTH_MAX_REGIONS 4
+typedef struct {
+  PetscInt            rect[4]; /* i0, i1, j0, j1 */
+  ClothSpringMaterial material[CLOTH_NUM_FAMILIES];
+  PetscReal           mass_scale;
+} ClothRegion;
 
 typedef struct _ClothEffect *ClothEffect;
 
@@ -64,7 +74,9 @@ struct _p_Cloth {
   PetscReal           origin[3];
   PetscReal           initial_stretch;
   PetscReal           pin_velocity[3]; /* every pin moves at it: a cloth pulled by its pins */
-  ClothSpringMaterial material[CLOTH_NUM_FAMILIES];
+  ClothSpringMaterial material[CLOTH_NUM_FAMILIES]; /* the cloth's */
+  PetscInt            nregions;
+  ClothRegion         regions[CLOTH_MAX_REGIONS];
   PetscReal           gravity[3];
   char                output[PETSC_MAX_PATH_LEN]; /* empty: no output */
   PetscInt            output_every;
@@ -137,7 +149,19 @@ struct _p_Cloth {
   struct _ClothOutput *out;
 };
 
+/* the material of local spring s */
+static inline const ClothSpringMaterial *ClothSpringMaterialOf(Cloth cloth, PetscInt s)
+{
+  const PetscInt r = cloth->springs.region[s];
+
+  return r ? &cloth->regions[r - 1].material[cloth->springs.family[s]] : &cloth->material[cloth->springs.family[s]];
+}
+
 PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step;
+
+/* materials per region (material.c) */
+PETSC_INTERN PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode ClothMeshApplyRegions(Cloth, ClothMesh *);
 
 /* mesh sources */
 PETSC_INTERN PetscErrorCode ClothMeshCreateGrid(Cloth, ClothMesh *);

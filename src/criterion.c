@@ -38,7 +38,7 @@ static PetscErrorCode HybridSplit(Cloth cloth)
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt             a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
     const ClothSpringFamily    fam = cloth->springs.family[s];
-    const ClothSpringMaterial *mat = &cloth->material[fam];
+    const ClothSpringMaterial *mat = ClothSpringMaterialOf(cloth, s);
     const PetscReal            kt  = ClothSpringTangentStiffness(&x[3 * a], &x[3 * b], cloth->springs.rest[s], fam, mat);
 
     if (a < nl) {

@@ -49,7 +49,7 @@ PetscErrorCode ClothDistribute(Cloth cloth)
   cloth->nghost = nghost;
 
   cloth->springs.n = ns;
-  PetscCall(PetscMalloc4(2 * ns, &cloth->springs.ends, ns, &cloth->springs.family, ns, &cloth->springs.rest, ns, &cloth->springs.implicit));
+  PetscCall(PetscMalloc5(2 * ns, &cloth->springs.ends, ns, &cloth->springs.family, ns, &cloth->springs.rest, ns, &cloth->springs.implicit, ns, &cloth->springs.region));
   for (PetscInt k = 0; k < ns; k++) {
     const PetscInt  s = ends[2 * k], pa = mesh->ends[2 * s], pb = mesh->ends[2 * s + 1];
     const PetscReal d[3] = {mesh->X[3 * pa] - mesh->X[3 * pb], mesh->X[3 * pa + 1] - mesh->X[3 * pb + 1], mesh->X[3 * pa + 2] - mesh->X[3 * pb + 2]};
@@ -57,6 +57,7 @@ PetscErrorCode ClothDistribute(Cloth cloth)
     PetscCall(LocalIndex(cloth, global_of_input[pa], &cloth->springs.ends[2 * k]));
     PetscCall(LocalIndex(cloth, global_of_input[pb], &cloth->springs.ends[2 * k + 1]));
     cloth->springs.family[k]   = mesh->family[s];
+    cloth->springs.region[k]   = mesh->region[pa] == mesh->region[pb] ? mesh->region[pa] : 0; /* both ends in it */
     cloth->springs.rest[k]     = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     cloth->springs.implicit[k] = PETSC_FALSE;
   }

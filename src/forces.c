@@ -29,7 +29,7 @@ PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
     PetscReal      fa[3];
 
     if (cloth->reverse_forces && a >= nl) continue; /* the other rank computes it */
-    ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]], fa, NULL, NULL);
+    ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, NULL, NULL);
     if (a < nt)
       for (PetscInt c = 0; c < 3; c++) f[3 * a + c] += fa[c];
     if (b < nt)
@@ -69,7 +69,7 @@ PetscErrorCode ClothComputeEnergies(Cloth cloth, PetscReal *kinetic, PetscReal *
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
 
-    if (a < cloth->nlocal) e[1] += ClothSpringEnergy(&x[3 * a], &x[3 * b], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]]);
+    if (a < cloth->nlocal) e[1] += ClothSpringEnergy(&x[3 * a], &x[3 * b], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s));
   }
   PetscCall(ClothEffectsEnergy(cloth, x, &e[1]));
   PetscCall(VecRestoreArrayRead(cloth->V, &v));

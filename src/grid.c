@@ -122,6 +122,7 @@ PetscErrorCode ClothMeshDestroy(ClothMesh *mesh)
 {
   PetscFunctionBegin;
   PetscCall(PetscFree3(mesh->X, mesh->mass, mesh->pinned));
+  PetscCall(PetscFree(mesh->region));
   PetscCall(PetscFree2(mesh->ends, mesh->family));
   PetscCall(PetscFree(mesh->faces));
   mesh->np = mesh->ns = mesh->nfaces = 0;

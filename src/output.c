@@ -107,6 +107,7 @@ static PetscErrorCode WriteMesh(Cloth cloth)
   PetscCall(WriteRootDataset(cloth, group, "spring_family", H5T_NATIVE_PETSCINT, ns, 1, family));
   PetscCall(WriteRootDataset(cloth, group, cloth->face_size == 4 ? "quads" : "triangles", H5T_NATIVE_PETSCINT, cloth->nfaces_global, cloth->face_size, rank ? NULL : mesh->faces));
   PetscCall(WriteRootDataset(cloth, group, "pinned", H5T_NATIVE_PETSCINT, cloth->npinned_global, 1, pinned));
+  PetscCall(WriteRootDataset(cloth, group, "region", H5T_NATIVE_PETSCINT, cloth->np_global, 1, rank ? NULL : mesh->region));
   {
     const char *names = "0 structural, 1 shear, 2 bending";
     PetscCall(WriteStringAttribute(cloth, group, "spring_families", names));

@@ -39,6 +39,17 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
   }
   PetscCall(KSPSetInitialGuessNonzero(ksp, cloth->explicit_guess));
   PetscCall(KSPSetFromOptions(ksp));
+  {
+    /* CG needs a symmetric preconditioner: the hybrid's forward SOR sweep is not, so with -ksp_type cg
+       and no sweep chosen by the user, sweep symmetrically */
+    PetscBool cg, sor, chosen = PETSC_FALSE;
+    const char *sweeps[] = {"-pc_sor_symmetric", "-pc_sor_forward", "-pc_sor_backward", "-pc_sor_local_symmetric", "-pc_sor_local_forward", "-pc_sor_local_backward"};
+
+    PetscCall(PetscObjectTypeCompare((PetscObject)ksp, KSPCG, &cg));
+    PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCSOR, &sor));
+    for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(sweeps) && !chosen; k++) PetscCall(PetscOptionsHasName(NULL, NULL, sweeps[k], &chosen));
+    if (cg && sor && !chosen) PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_SYMMETRIC_SWEEP));
+  }
   /* a norm is computed: honour the tolerance; -ksp_norm_type none keeps fixed sweeps */
   PetscCall(KSPGetNormType(ksp, &norm));
   if (norm != KSP_NORM_NONE) {
@@ -195,7 +206,7 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
     PetscReal      fa[3], Jx[9], Jv[9], off[9], dvel[3];
 
     if (!cloth->springs.implicit[s]) continue;
-    ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], &cloth->material[cloth->springs.family[s]], fa, Jx, Jv);
+    ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, Jx, Jv);
     for (PetscInt i = 0; i < 9; i++) off[i] = h * h * Jx[i] + h * Jv[i];
     for (PetscInt c = 0; c < 3; c++) dvel[c] = v[3 * a + c] - v[3 * bb + c];
     /* the same blocks serve both ends: df_b/dx_b = df_a/dx_a, df_b/dx_a = -df_a/dx_a */
