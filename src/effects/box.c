@@ -62,13 +62,6 @@ static PetscErrorCode Shape_Box(ClothEffect e, ClothShape *shape)
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Destroy_Box(ClothEffect e)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscFree(e->ctx));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
@@ -95,6 +88,5 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   e->ctx       = box;
   e->constrain = Constrain_Box;
   e->shape     = Shape_Box;
-  e->destroy   = Destroy_Box;
   PetscFunctionReturn(0);
 }

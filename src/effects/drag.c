@@ -26,13 +26,6 @@ static PetscErrorCode AddJacobian_Drag(ClothEffect e, Cloth cloth, const PetscRe
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Destroy_Drag(ClothEffect e)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscFree(e->ctx));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothEffectCreate_Drag(Cloth cloth, ClothEffect e)
 {
   Drag *drag;
@@ -47,6 +40,5 @@ PetscErrorCode ClothEffectCreate_Drag(Cloth cloth, ClothEffect e)
   e->ctx         = drag;
   e->addforces   = AddForces_Drag;
   e->addjacobian = AddJacobian_Drag;
-  e->destroy     = Destroy_Drag;
   PetscFunctionReturn(0);
 }

@@ -31,7 +31,7 @@ struct _ClothEffect {
   PetscErrorCode (*shape)(ClothEffect, ClothShape *);
   /* this rank's share of the effect's potential energy (NULL: none) */
   PetscErrorCode (*energy)(ClothEffect, Cloth, const PetscReal *, PetscReal *);
-  PetscErrorCode (*destroy)(ClothEffect);
+  PetscErrorCode (*destroy)(ClothEffect); /* NULL: ctx is freed */
   ClothEffect next;
 };
 

@@ -203,6 +203,7 @@ PetscErrorCode ClothEffectsDestroy(Cloth cloth)
 
     cloth->effects = e->next;
     if (e->destroy) PetscCall(e->destroy(e));
+    else PetscCall(PetscFree(e->ctx)); /* a plain struct of parameters */
     PetscCall(PetscFree(e));
   }
   PetscFunctionReturn(0);

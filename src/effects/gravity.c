@@ -24,13 +24,6 @@ static PetscErrorCode Energy_Gravity(ClothEffect e, Cloth cloth, const PetscReal
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Destroy_Gravity(ClothEffect e)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscFree(e->ctx));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
 {
   Gravity  *grav;
@@ -48,6 +41,5 @@ PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
   e->ctx       = grav;
   e->addforces = AddForces_Gravity;
   e->energy    = Energy_Gravity;
-  e->destroy   = Destroy_Gravity;
   PetscFunctionReturn(0);
 }

@@ -39,13 +39,6 @@ static PetscErrorCode Shape_Plane(ClothEffect e, ClothShape *shape)
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Destroy_Plane(ClothEffect e)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscFree(e->ctx));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
@@ -74,6 +67,5 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   e->ctx       = plane;
   e->constrain = Constrain_Plane;
   e->shape     = Shape_Plane;
-  e->destroy   = Destroy_Plane;
   PetscFunctionReturn(0);
 }

@@ -41,13 +41,6 @@ static PetscErrorCode Shape_Sphere(ClothEffect e, ClothShape *shape)
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Destroy_Sphere(ClothEffect e)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscFree(e->ctx));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
@@ -72,6 +65,5 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   e->ctx       = sphere;
   e->constrain = Constrain_Sphere;
   e->shape     = Shape_Sphere;
-  e->destroy   = Destroy_Sphere;
   PetscFunctionReturn(0);
 }

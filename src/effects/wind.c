@@ -91,13 +91,6 @@ static PetscErrorCode AddJacobian_Wind(ClothEffect e, Cloth cloth, const PetscRe
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Destroy_Wind(ClothEffect e)
-{
-  PetscFunctionBegin;
-  PetscCall(PetscFree(e->ctx));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
@@ -125,6 +118,5 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
   e->ctx         = wind;
   e->addforces   = AddForces_Wind;
   e->addjacobian = wind->implicit ? AddJacobian_Wind : NULL;
-  e->destroy     = Destroy_Wind;
   PetscFunctionReturn(0);
 }
