@@ -48,7 +48,8 @@ static PetscBool TriangleAt(Cloth cloth, const PetscReal *x, const PetscReal *v,
   return PETSC_TRUE;
 }
 
-static PetscErrorCode AddForces_Wind(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+/* The wind's force on the owned corners (f) or its velocity blocks (Jv), whichever is given */
+static PetscErrorCode Accumulate(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, PetscReal *Jv)
 {
   const Wind    *wind = (Wind *)e->ctx;
   const PetscInt nl   = cloth->nlocal;
@@ -62,32 +63,29 @@ static PetscErrorCode AddForces_Wind(ClothEffect e, Cloth cloth, const PetscReal
       PetscReal A, n[3], un;
 
       if (!TriangleAt(cloth, x, v, w, face, tri, corner, &A, n, &un)) continue;
-      for (PetscInt c = 0; c < 3; c++)
-        if (corner[c] < nl)
+      for (PetscInt c = 0; c < 3; c++) {
+        if (corner[c] >= nl) continue;
+        if (f)
           for (PetscInt k = 0; k < 3; k++) f[3 * corner[c] + k] += wind->c * A * un * n[k] / 3;
+        if (Jv)
+          for (PetscInt i = 0; i < 3; i++)
+            for (PetscInt j = 0; j < 3; j++) Jv[9 * corner[c] + 3 * i + j] -= wind->c * A * n[i] * n[j] / 9;
+      }
     }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode AddForces_Wind(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+{
+  PetscFunctionBegin;
+  PetscCall(Accumulate(e, cloth, x, v, f, NULL));
   PetscFunctionReturn(0);
 }
 
 static PetscErrorCode AddJacobian_Wind(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *Jx, PetscReal *Jv)
 {
-  const Wind    *wind = (Wind *)e->ctx;
-  const PetscInt nl   = cloth->nlocal;
-  PetscReal      w[3];
-
   PetscFunctionBegin;
-  WindAt(wind, cloth->time, w);
-  for (PetscInt face = 0; face < cloth->nlfaces; face++)
-    for (PetscInt tri = 0; tri < cloth->face_size - 2; tri++) {
-      PetscInt  corner[3];
-      PetscReal A, n[3], un;
-
-      if (!TriangleAt(cloth, x, v, w, face, tri, corner, &A, n, &un)) continue;
-      for (PetscInt c = 0; c < 3; c++)
-        if (corner[c] < nl)
-          for (PetscInt i = 0; i < 3; i++)
-            for (PetscInt j = 0; j < 3; j++) Jv[9 * corner[c] + 3 * i + j] -= wind->c * A * n[i] * n[j] / 9;
-    }
+  PetscCall(Accumulate(e, cloth, x, v, NULL, Jv));
   PetscFunctionReturn(0);
 }
 
