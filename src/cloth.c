@@ -127,6 +127,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(PetscOptionsReal("-hc_kbend", "Bending spring stiffness (N/m); 0 makes bending springs inert", "", cloth->material[CLOTH_BENDING].k, &cloth->material[CLOTH_BENDING].k, NULL));
   PetscCall(PetscOptionsReal("-hc_kd", "Damping coefficient along every spring (N s/m)", "", cloth->material[CLOTH_STRUCTURAL].kd, &cloth->material[CLOTH_STRUCTURAL].kd, &set));
   if (set) cloth->material[CLOTH_SHEAR].kd = cloth->material[CLOTH_BENDING].kd = cloth->material[CLOTH_STRUCTURAL].kd;
+  PetscCall(ClothRegionsSetFromOptions(PetscOptionsObject, cloth)); /* they start from the cloth's material */
   PetscCall(PetscOptionsString("-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", "", cloth->pin_names, cloth->pin_names, sizeof(cloth->pin_names), &set));
   /* the names are the grid's corners and edges: a mesh file pins by -hc_pin_indices only */
   if (cloth->mesh_file[0] && !set) PetscCall(PetscStrncpy(cloth->pin_names, "none", sizeof(cloth->pin_names)));
@@ -191,9 +192,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(CheckPositive(comm, "-hc_kd", cloth->material[CLOTH_STRUCTURAL].kd, PETSC_TRUE));
   cloth->material[CLOTH_SHEAR].kc   = cloth->material[CLOTH_SHEAR].k;
   cloth->material[CLOTH_BENDING].kc = cloth->material[CLOTH_BENDING].k;
-  PetscObjectOptionsBegin((PetscObject)cloth);
-  PetscCall(ClothRegionsSetFromOptions(PetscOptionsObject, cloth));
-  PetscOptionsEnd();
+
   PetscCall(ClothEffectsDestroy(cloth));
   PetscCall(ClothEffectsCreate(cloth));
   PetscFunctionReturn(0);

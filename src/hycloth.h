@@ -46,6 +46,8 @@ typedef struct {
 
 /* after MPI_Init, before PetscInitialize: every -options_file_yaml file opens and is valid YAML (0), or rank 0 says why (1) */
 PETSC_EXTERN int            ClothCheckSceneFiles(MPI_Comm, int, char **);
+/* after ClothSetUp: the scene files' hc_ keys are known options the cloth used */
+PETSC_EXTERN PetscErrorCode ClothCheckSceneKeys(Cloth, int, char **);
 
 PETSC_EXTERN PetscErrorCode ClothInitializePackage(void);
 PETSC_EXTERN PetscErrorCode ClothFinalizePackage(void);

@@ -17,6 +17,7 @@ int main(int argc, char **argv)
   PetscCall(ClothCreate(PETSC_COMM_WORLD, &cloth));
   PetscCall(ClothSetFromOptions(cloth));
   PetscCall(ClothSetUp(cloth));
+  PetscCall(ClothCheckSceneKeys(cloth, argc, argv));
   PetscCall(ClothRun(cloth));
   PetscCall(ClothDestroy(&cloth));
   PetscCall(PetscFinalize());

@@ -4,6 +4,7 @@
 #include <hycloth.h>
 #include <yaml.h>
 #include <errno.h>
+#include <ctype.h>
 
 static int CheckFile(const char *path)
 {
@@ -52,4 +53,130 @@ int ClothCheckSceneFiles(MPI_Comm comm, int argc, char **argv)
     }
   MPI_Bcast(&bad, 1, MPI_INT, 0, comm);
   return bad;
+}
+
+/* Every hycloth option, without the dash: the "did you mean" candidates (tests/test_scene_keys.py
+   checks it against -help). Region options, hc_region<r>_..., are matched by their pattern. */
+static const char *const known[] = {"hc_integrator", "hc_dt", "hc_steps", "hc_hybrid_threshold", "hc_output", "hc_output_every", "hc_nx", "hc_ny", "hc_width", "hc_height", "hc_density", "hc_mass", "hc_orientation", "hc_origin", "hc_initial_stretch", "hc_ks", "hc_kc", "hc_kshear", "hc_kbend", "hc_kd", "hc_pins", "hc_pin_velocity", "hc_pin_indices", "hc_ksp_fail", "hc_initial_guess", "hc_monitor", "hc_view", "hc_test_jacobian", "hc_aij_fill", "hc_system_all_rows", "hc_subregion_solve", "hc_ghost_forces", "hc_partition", "hc_regions", "hc_effects", "hc_gravity", "hc_drag_coefficient", "hc_wind_velocity", "hc_wind_coefficient", "hc_wind_gust_amplitude", "hc_wind_gust_frequency", "hc_wind_implicit", "hc_plane_point", "hc_plane_normal", "hc_plane_friction", "hc_plane_thickness", "hc_sphere_center", "hc_sphere_radius", "hc_sphere_friction", "hc_sphere_thickness", "hc_box_min", "hc_box_max", "hc_box_friction", "hc_box_thickness", "hc_mesh", "hc_mesh_merge_tolerance"};
+static const char *const region_keys[] = {"rect", "ks", "kc", "kshear", "kbend", "kd", "mass_scale"};
+
+static PetscBool Known(const char *key)
+{
+  for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(known); k++)
+    if (!strcmp(key, known[k])) return PETSC_TRUE;
+  if (!strncmp(key, "hc_region", 9) && isdigit((unsigned char)key[9])) {
+    const char *rest = key + 9;
+
+    while (isdigit((unsigned char)*rest)) rest++;
+    if (*rest++ != '_') return PETSC_FALSE;
+    for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(region_keys); k++)
+      if (!strcmp(rest, region_keys[k])) return PETSC_TRUE;
+  }
+  return PETSC_FALSE;
+}
+
+/* edit distance, for the hint */
+static size_t Distance(const char *a, const char *b)
+{
+  size_t la = strlen(a), lb = strlen(b), row[128];
+
+  if (lb >= 128) return (size_t)-1;
+  for (size_t j = 0; j <= lb; j++) row[j] = j;
+  for (size_t i = 1; i <= la; i++) {
+    size_t diag = row[0];
+
+    row[0] = i;
+    for (size_t j = 1; j <= lb; j++) {
+      const size_t up = row[j], best = PetscMin(PetscMin(row[j] + 1, row[j - 1] + 1), diag + (a[i - 1] != b[j - 1]));
+
+      diag   = up;
+      row[j] = best;
+    }
+  }
+  return row[lb];
+}
+
+/* Check one scene file's hc_ keys once the cloth has read its options: an unknown key is an error
+   (with the nearest known option as a hint), and so is a known one the scene never used (an
+   effect's option without the effect, a mesh option without a mesh). Flat files only: keys of
+   nested mappings are left to the unused-option warning. */
+static PetscErrorCode CheckKeys(MPI_Comm comm, const char *path)
+{
+  FILE         *fp = fopen(path, "rb");
+  yaml_parser_t parser;
+  yaml_event_t  event;
+  int           depth = 0, expect_key = 0, done = 0;
+
+  PetscFunctionBegin;
+  PetscCheck(fp, comm, PETSC_ERR_FILE_OPEN, "-options_file_yaml %s: cannot open the scene file", path);
+  yaml_parser_initialize(&parser);
+  yaml_parser_set_input_file(&parser, fp);
+  while (!done && yaml_parser_parse(&parser, &event)) {
+    switch (event.type) {
+    case YAML_MAPPING_START_EVENT:
+      depth++;
+      expect_key = 1;
+      break;
+    case YAML_MAPPING_END_EVENT:
+      depth--;
+      expect_key = depth == 1;
+      break;
+    case YAML_SEQUENCE_START_EVENT:
+      depth++;
+      break;
+    case YAML_SEQUENCE_END_EVENT:
+      depth--;
+      expect_key = depth == 1;
+      break;
+    case YAML_SCALAR_EVENT:
+      if (depth == 1 && expect_key) {
+        const char *key = (const char *)event.data.scalar.value;
+        PetscBool   used;
+
+        if (!strncmp(key, "hc_", 3)) {
+          if (!Known(key)) {
+            const char *best = NULL;
+            size_t      d    = (size_t)-1;
+
+            for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(known); k++) {
+              const size_t dk = Distance(key, known[k]);
+
+              if (dk < d) {
+                d    = dk;
+                best = known[k];
+              }
+            }
+            if (best && d <= 3) SETERRQ(comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: unknown key '%s'; did you mean '%s'?", path, (unsigned long)event.start_mark.line + 1, key, best);
+            SETERRQ(comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: unknown key '%s' (the options are listed by -help and in docs/options.md)", path, (unsigned long)event.start_mark.line + 1, key);
+          }
+          PetscCall(PetscOptionsUsed(NULL, key, &used)); /* the database keeps names without the dash */
+          PetscCheck(used, comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: key '%s' is not used by this scene (an option of an effect missing from hc_effects, or of a mesh it does not have?)", path, (unsigned long)event.start_mark.line + 1, key);
+        }
+        expect_key = 0;
+      } else if (depth == 1) expect_key = 1;
+      break;
+    case YAML_STREAM_END_EVENT:
+      done = 1;
+      break;
+    default:
+      break;
+    }
+    yaml_event_delete(&event);
+  }
+  yaml_parser_delete(&parser);
+  fclose(fp);
+  PetscFunctionReturn(0);
+}
+
+/*@C
+  ClothCheckSceneKeys - after ClothSetUp: every hc_ key of every -options_file_yaml scene in the
+  arguments is a known option that the cloth used (PETSc's own keys, ksp_type and the like, are
+  left to the unused-option warning after the first step)
+@*/
+PetscErrorCode ClothCheckSceneKeys(Cloth cloth, int argc, char **argv)
+{
+  PetscFunctionBegin;
+  for (int i = 1; i + 1 < argc; i++)
+    if (!strcmp(argv[i], "-options_file_yaml")) PetscCall(CheckKeys(PetscObjectComm((PetscObject)cloth), argv[++i]));
+  PetscFunctionReturn(0);
 }
