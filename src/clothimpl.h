@@ -19,6 +19,9 @@ typedef struct {
   PetscInt           face_size; /* 4: quads, 3: triangles */
   PetscInt          *faces;     /* face_size indices each */
   PetscInt          *region;    /* per particle: its material region, 0 for none (material.c) */
+  PetscInt          *face_group; /* per face: its group in the mesh file, -1 for none (obj.c) */
+  PetscInt           ngroups;
+  char             **groups;     /* the groups' names */
 } ClothMesh;
 
 /* Material of one spring family: stretch stiffness k, compression stiffness kc (structural only;
@@ -41,7 +44,8 @@ typedef struct {
 /* A grid rectangle with a material of its own (material.c) */
 #define CLOTH_MAX_REGIONS 4
 typedef struct {
-  PetscInt            rect[4]; /* i0, i1, j0, j1 */
+  PetscInt            rect[4];   /* i0, i1, j0, j1 (grid) */
+  char                group[64]; /* or a group of the mesh file */
   ClothSpringMaterial material[CLOTH_NUM_FAMILIES];
   PetscReal           mass_scale;
 } ClothRegion;

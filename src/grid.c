@@ -27,7 +27,8 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
   PetscCall(PetscMalloc2(2 * nsprings, &mesh->ends, nsprings, &mesh->family));
   mesh->nfaces    = (nx - 1) * (ny - 1);
   mesh->face_size = 4;
-  PetscCall(PetscMalloc1(4 * mesh->nfaces, &mesh->faces));
+  PetscCall(PetscMalloc2(4 * mesh->nfaces, &mesh->faces, mesh->nfaces, &mesh->face_group));
+  for (PetscInt f = 0; f < mesh->nfaces; f++) mesh->face_group[f] = -1;
   for (PetscInt j = 0; j < ny; j++) {
     for (PetscInt i = 0; i < nx; i++) {
       const PetscInt p = j * nx + i;
@@ -124,7 +125,10 @@ PetscErrorCode ClothMeshDestroy(ClothMesh *mesh)
   PetscCall(PetscFree3(mesh->X, mesh->mass, mesh->pinned));
   PetscCall(PetscFree(mesh->region));
   PetscCall(PetscFree2(mesh->ends, mesh->family));
-  PetscCall(PetscFree(mesh->faces));
+  PetscCall(PetscFree2(mesh->faces, mesh->face_group));
+  for (PetscInt k = 0; k < mesh->ngroups; k++) PetscCall(PetscFree(mesh->groups[k]));
+  PetscCall(PetscFree(mesh->groups));
+  mesh->ngroups = 0;
   mesh->np = mesh->ns = mesh->nfaces = 0;
   PetscFunctionReturn(0);
 }

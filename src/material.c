@@ -1,6 +1,8 @@
-/* Materials per region. -hc_regions N (at most CLOTH_MAX_REGIONS) names N rectangles of the grid,
-   -hc_region<r>_rect i0,i1,j0,j1 (columns i0..i1, rows j0..j1, inclusive; a later region wins where
-   they overlap), each with its own spring stiffness and damping and a mass scale:
+/* Materials per region. -hc_regions N (at most CLOTH_MAX_REGIONS) names N regions: rectangles of
+   the grid, -hc_region<r>_rect i0,i1,j0,j1 (columns i0..i1, rows j0..j1, inclusive), or, with
+   -hc_mesh, groups of the mesh file, -hc_region<r>_group NAME (the corners of the faces after a
+   `g NAME` line). A later region wins where they overlap. Each has its own spring stiffness and
+   damping and a mass scale:
      -hc_region<r>_ks, _kc, _kshear, _kbend, _kd   (default: the cloth's -hc_ks, ...)
      -hc_region<r>_mass_scale                       (default 1: the particle masses times it)
    A spring belongs to a region when both its ends do; otherwise it has the cloth's material. A
@@ -32,12 +34,19 @@ PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, 
       {"mass_scale", "factor on its particles' masses",        &region->mass_scale,                    1.0,                                  PETSC_TRUE }
     };
 
-    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_rect", r + 1));
-    PetscCall(PetscSNPrintf(help, sizeof(help), "Region %" PetscInt_FMT ": grid columns i0,i1 and rows j0,j1 (inclusive)", r + 1));
-    PetscCall(PetscOptionsIntArray(opt, help, "", region->rect, &n, &set));
-    PetscCheck(set && n == 4, comm, PETSC_ERR_USER_INPUT, "%s needs 4 values i0,i1,j0,j1 (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")", opt, r + 1, cloth->nregions);
-    PetscCheck(region->rect[0] >= 0 && region->rect[0] <= region->rect[1] && region->rect[1] < cloth->nx && region->rect[2] >= 0 && region->rect[2] <= region->rect[3] && region->rect[3] < cloth->ny, comm, PETSC_ERR_USER_INPUT,
+    if (cloth->mesh_file[0]) {
+      PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_group", r + 1));
+      PetscCall(PetscSNPrintf(help, sizeof(help), "Region %" PetscInt_FMT ": a group (g NAME) of the -hc_mesh file", r + 1));
+      PetscCall(PetscOptionsString(opt, help, "", region->group, region->group, sizeof(region->group), &set));
+      PetscCheck(set && region->group[0], comm, PETSC_ERR_USER_INPUT, "%s needs the name of a group of -hc_mesh %s (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")", opt, cloth->mesh_file, r + 1, cloth->nregions);
+    } else {
+      PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_rect", r + 1));
+      PetscCall(PetscSNPrintf(help, sizeof(help), "Region %" PetscInt_FMT ": grid columns i0,i1 and rows j0,j1 (inclusive)", r + 1));
+      PetscCall(PetscOptionsIntArray(opt, help, "", region->rect, &n, &set));
+      PetscCheck(set && n == 4, comm, PETSC_ERR_USER_INPUT, "%s needs 4 values i0,i1,j0,j1 (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")", opt, r + 1, cloth->nregions);
+      PetscCheck(region->rect[0] >= 0 && region->rect[0] <= region->rect[1] && region->rect[1] < cloth->nx && region->rect[2] >= 0 && region->rect[2] <= region->rect[3] && region->rect[3] < cloth->ny, comm, PETSC_ERR_USER_INPUT,
                "%s %" PetscInt_FMT ",%" PetscInt_FMT ",%" PetscInt_FMT ",%" PetscInt_FMT " is not a rectangle of the %" PetscInt_FMT "x%" PetscInt_FMT " grid (0 <= i0 <= i1 < nx, 0 <= j0 <= j1 < ny)", opt, region->rect[0], region->rect[1], region->rect[2], region->rect[3], cloth->nx, cloth->ny);
+    }
     for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(params); k++) {
       *params[k].value = params[k].base;
       PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_%s", r + 1, params[k].suffix));
@@ -52,19 +61,30 @@ PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   PetscFunctionReturn(0);
 }
 
-/* Each particle's region (0: none) and its mass scaled; grid meshes only */
+/* Each particle's region (0: none) and its mass scaled */
 PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
 {
   PetscFunctionBegin;
   PetscCall(PetscFree(mesh->region));
   PetscCall(PetscCalloc1(mesh->np, &mesh->region));
   if (!cloth->nregions) PetscFunctionReturn(0);
-  PetscCheck(!cloth->user_mesh && !cloth->mesh_file[0], PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_regions: regions are rectangles of the grid; a mesh from -hc_mesh or the API has none");
+  PetscCheck(!cloth->user_mesh || cloth->mesh_file[0], PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_regions: a mesh given through ClothSetParticles has no grid rectangles and no groups");
   for (PetscInt r = 0; r < cloth->nregions; r++) {
-    const PetscInt *rect = cloth->regions[r].rect;
+    const ClothRegion *region = &cloth->regions[r];
 
-    for (PetscInt j = rect[2]; j <= rect[3]; j++)
-      for (PetscInt i = rect[0]; i <= rect[1]; i++) mesh->region[j * cloth->nx + i] = r + 1;
+    if (cloth->mesh_file[0]) {
+      PetscInt g;
+
+      for (g = 0; g < mesh->ngroups; g++)
+        if (!strcmp(mesh->groups[g], region->group)) break;
+      PetscCheck(g < mesh->ngroups, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_region%" PetscInt_FMT "_group %s: -hc_mesh %s has no such group (it has %" PetscInt_FMT ")", r + 1, region->group, cloth->mesh_file, mesh->ngroups);
+      for (PetscInt f = 0; f < mesh->nfaces; f++)
+        if (mesh->face_group[f] == g)
+          for (PetscInt c = 0; c < mesh->face_size; c++) mesh->region[mesh->faces[mesh->face_size * f + c]] = r + 1;
+    } else {
+      for (PetscInt j = region->rect[2]; j <= region->rect[3]; j++)
+        for (PetscInt i = region->rect[0]; i <= region->rect[1]; i++) mesh->region[j * cloth->nx + i] = r + 1;
+    }
   }
   for (PetscInt p = 0; p < mesh->np; p++)
     if (mesh->region[p]) mesh->mass[p] *= cloth->regions[mesh->region[p] - 1].mass_scale;

@@ -30,6 +30,9 @@ typedef struct {
   PetscInt   *vline;  /* the line of each vertex */
   PetscInt   *corner; /* 4 per face, 0-based; a triangle's fourth is -1 */
   PetscInt   *fline;  /* the line of each face */
+  PetscInt   *fgroup; /* the group of each face, -1 for none */
+  char      **groups; /* the names of `g` lines, in order of first appearance */
+  PetscInt    ngroups, maxgroups, current;
 } ObjFile;
 
 /* the edge from corner k to corner k + 1 of a face, ends sorted */
@@ -172,9 +175,34 @@ static PetscErrorCode ParseFace(ObjFile *obj, PetscInt line, char **save)
     obj->maxf = PetscMax(1024, 2 * obj->maxf);
     PetscCall(PetscRealloc(4 * obj->maxf * sizeof(PetscInt), &obj->corner));
     PetscCall(PetscRealloc(obj->maxf * sizeof(PetscInt), &obj->fline));
+    PetscCall(PetscRealloc(obj->maxf * sizeof(PetscInt), &obj->fgroup));
   }
+  obj->fgroup[obj->nf] = obj->current;
   for (PetscInt k = 0; k < 4; k++) obj->corner[4 * obj->nf + k] = c[k];
   obj->fline[obj->nf++] = line;
+  PetscFunctionReturn(0);
+}
+
+/* `g name ...`: the faces that follow belong to the group of the first name (`g` alone: none);
+   regions take their materials by group name (-hc_region<r>_group) */
+static PetscErrorCode ParseGroup(ObjFile *obj, char **save)
+{
+  const char *name = strtok_r(NULL, WHITESPACE, save);
+  PetscInt    g;
+
+  PetscFunctionBegin;
+  obj->current = -1;
+  if (!name) PetscFunctionReturn(0);
+  for (g = 0; g < obj->ngroups; g++)
+    if (!strcmp(obj->groups[g], name)) break;
+  if (g == obj->ngroups) {
+    if (obj->ngroups == obj->maxgroups) {
+      obj->maxgroups = PetscMax(8, 2 * obj->maxgroups);
+      PetscCall(PetscRealloc(obj->maxgroups * sizeof(char *), &obj->groups));
+    }
+    PetscCall(PetscStrallocpy(name, &obj->groups[obj->ngroups++]));
+  }
+  obj->current = g;
   PetscFunctionReturn(0);
 }
 
@@ -197,9 +225,10 @@ static PetscErrorCode Parse(ObjFile *obj, PetscInt *nlines)
     if (!(key = strtok_r(line, WHITESPACE, &save))) continue;
     if (!strcmp(key, "v")) PetscCall(ParseVertex(obj, lineno, &save));
     else if (!strcmp(key, "f")) PetscCall(ParseFace(obj, lineno, &save));
+    else if (!strcmp(key, "g")) PetscCall(ParseGroup(obj, &save));
     else {
-      /* texture coordinates, normals, groups, objects, smoothing and materials: kept for nothing yet */
-      PetscCall(PetscStrInList(key, "vt,vn,g,o,s,usemtl,mtllib", ',', &ignored));
+      /* texture coordinates, normals, objects, smoothing and materials: kept for nothing */
+      PetscCall(PetscStrInList(key, "vt,vn,o,s,usemtl,mtllib", ',', &ignored));
       PetscCheck(ignored, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "unknown or unsupported keyword '%s' (this reader knows v, f, vt, vn, g, o, s, usemtl, mtllib)", obj->path, lineno, key);
     }
   }
@@ -439,8 +468,9 @@ PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mes
     if (set) PetscCall(PetscPrintf(comm, "WARNING: %s does not apply with -hc_mesh %s: the mesh file gives the particles\n", grid[k], path));
   }
 
-  obj.path = path;
-  obj.comm = comm;
+  obj.path    = path;
+  obj.comm    = comm;
+  obj.current = -1;
   PetscCall(Parse(&obj, &nlines));
   PetscCheck(obj.nv || obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", path, nlines);
   PetscCheck(obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)", path, nlines, obj.nv);
@@ -467,21 +497,27 @@ PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mes
   /* display faces: one size for the output file, so a mesh with any triangle is all triangles */
   mesh->face_size = nq == obj.nf ? 4 : 3;
   mesh->nfaces    = mesh->face_size == 4 ? obj.nf : obj.nf + nq;
-  PetscCall(PetscMalloc1(mesh->face_size * mesh->nfaces, &mesh->faces));
-  for (PetscInt f = 0, m = 0; f < obj.nf; f++) {
+  PetscCall(PetscMalloc2(mesh->face_size * mesh->nfaces, &mesh->faces, mesh->nfaces, &mesh->face_group));
+  for (PetscInt f = 0, m = 0, d = 0; f < obj.nf; f++) {
     const PetscInt *c = &obj.corner[4 * f];
 
     if (mesh->face_size == 4 || FaceSize(&obj, f) == 3) {
       for (PetscInt k = 0; k < mesh->face_size; k++) mesh->faces[m++] = c[k];
+      mesh->face_group[d++] = obj.fgroup[f];
     } else {
       const PetscInt split[6] = {c[0], c[1], c[2], c[0], c[2], c[3]};
 
       for (PetscInt k = 0; k < 6; k++) mesh->faces[m++] = split[k];
+      mesh->face_group[d++] = obj.fgroup[f];
+      mesh->face_group[d++] = obj.fgroup[f];
     }
   }
+  mesh->ngroups = obj.ngroups;
+  mesh->groups  = obj.groups; /* the mesh keeps the names */
   PetscCall(PetscFree(obj.X));
   PetscCall(PetscFree(obj.vline));
   PetscCall(PetscFree(obj.corner));
   PetscCall(PetscFree(obj.fline));
+  PetscCall(PetscFree(obj.fgroup));
   PetscFunctionReturn(0);
 }

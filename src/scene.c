@@ -58,7 +58,7 @@ int ClothCheckSceneFiles(MPI_Comm comm, int argc, char **argv)
 /* Every hycloth option, without the dash: the "did you mean" candidates (tests/test_scene_keys.py
    checks it against -help). Region options, hc_region<r>_..., are matched by their pattern. */
 static const char *const known[] = {"hc_integrator", "hc_dt", "hc_steps", "hc_hybrid_threshold", "hc_output", "hc_output_every", "hc_nx", "hc_ny", "hc_width", "hc_height", "hc_density", "hc_mass", "hc_orientation", "hc_origin", "hc_initial_stretch", "hc_ks", "hc_kc", "hc_kshear", "hc_kbend", "hc_kd", "hc_pins", "hc_pin_velocity", "hc_pin_indices", "hc_ksp_fail", "hc_initial_guess", "hc_monitor", "hc_view", "hc_test_jacobian", "hc_aij_fill", "hc_system_all_rows", "hc_subregion_solve", "hc_ghost_forces", "hc_partition", "hc_regions", "hc_effects", "hc_gravity", "hc_drag_coefficient", "hc_wind_velocity", "hc_wind_coefficient", "hc_wind_gust_amplitude", "hc_wind_gust_frequency", "hc_wind_implicit", "hc_plane_point", "hc_plane_normal", "hc_plane_friction", "hc_plane_thickness", "hc_sphere_center", "hc_sphere_radius", "hc_sphere_friction", "hc_sphere_thickness", "hc_box_min", "hc_box_max", "hc_box_friction", "hc_box_thickness", "hc_mesh", "hc_mesh_merge_tolerance"};
-static const char *const region_keys[] = {"rect", "ks", "kc", "kshear", "kbend", "kd", "mass_scale"};
+static const char *const region_keys[] = {"rect", "group", "ks", "kc", "kshear", "kbend", "kd", "mass_scale"};
 
 static PetscBool Known(const char *key)
 {

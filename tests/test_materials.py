@@ -56,3 +56,36 @@ def test_bad_region_options_are_named(tmp_path, args, option):
     assert proc.returncode != 0
     assert any(option in line for line in petsc_error_message(proc.stdout + proc.stderr)), proc.stdout + proc.stderr
     assert not (tmp_path / "x.h5").exists()
+
+
+def grouped_obj(path, n=5):
+    """An n x n quad grid whose last row of faces is in group `hem`, the rest in `body`."""
+    lines = [f"v {i / (n - 1)} 0 {-j / (n - 1)}" for j in range(n) for i in range(n)]
+    for j in range(n - 1):
+        lines.append("g hem" if j == n - 2 else "g body")
+        for i in range(n - 1):
+            a = j * n + i + 1
+            lines.append(f"f {a} {a + 1} {a + n + 1} {a + n}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_regions_from_mesh_groups(tmp_path, ranks):
+    mesh = grouped_obj(tmp_path / "flag.obj")
+    plain = run(tmp_path, "plain", ["-hc_mesh", mesh, "-hc_steps", "1"], ranks)
+    f = run(tmp_path, "groups", ["-hc_mesh", mesh, "-hc_steps", "1", "-hc_regions", "1", "-hc_region1_group", "hem",
+                                 "-hc_region1_mass_scale", "2"], ranks)
+    region = f["mesh/region"][:]
+    rows = np.arange(25) // 5
+    np.testing.assert_array_equal(region, np.where(rows >= 3, 1, 0))  # the corners of the last row of faces
+    np.testing.assert_allclose(f["mesh/mass"][:], plain["mesh/mass"][:] * np.where(region == 1, 2, 1), rtol=1e-14)
+
+
+def test_a_group_the_mesh_lacks_is_named(tmp_path):
+    mesh = grouped_obj(tmp_path / "flag.obj")
+    proc = run_hycloth(["-hc_mesh", mesh, "-hc_regions", "1", "-hc_region1_group", "sleeve", "-hc_output", tmp_path / "x.h5"],
+                       cwd=tmp_path, check=False)
+    assert proc.returncode != 0
+    assert any("-hc_region1_group sleeve" in line and "no such group" in line for line in petsc_error_message(proc.stdout + proc.stderr))
+    assert not (tmp_path / "x.h5").exists()
