@@ -70,6 +70,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->ksp_fail_error  = PETSC_TRUE;
   c->explicit_guess  = PETSC_TRUE;
   c->aij_fill        = PETSC_TRUE;
+  c->blowup_factor   = 10;
   c->reverse_forces  = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
   PetscCall(PetscStrncpy(c->output, "hycloth.h5", sizeof(c->output)));
   PetscCall(PetscStrncpy(c->pin_names, "top_left,top_right", sizeof(c->pin_names)));
@@ -149,6 +150,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscCall(PetscOptionsReal("-hc_blowup_factor", "Stop when the kinetic energy exceeds this many times the cloth's energy scale (docs/options.md)", "", cloth->blowup_factor, &cloth->blowup_factor, NULL));
   PetscCall(PetscOptionsBool("-hc_test_jacobian", "Check the effects' Jacobian blocks against finite differences at set-up", "", cloth->test_jacobian, &cloth->test_jacobian, NULL));
   PetscCall(PetscOptionsBool("-hc_aij_fill", "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", "", cloth->aij_fill, &cloth->aij_fill, NULL));
   PetscCall(PetscOptionsBool("-hc_system_all_rows", "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)", "", cloth->all_rows, &cloth->all_rows, NULL));
@@ -184,6 +186,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   }
   if (!cloth->user_mesh && cloth->particle_mass <= 0) PetscCall(CheckPositive(comm, "-hc_density", cloth->density, PETSC_FALSE));
   PetscCall(CheckPositive(comm, "-hc_initial_stretch", cloth->initial_stretch, PETSC_FALSE));
+  PetscCall(CheckPositive(comm, "-hc_blowup_factor", cloth->blowup_factor, PETSC_FALSE));
   for (PetscInt c = 0; c < 3; c++) PetscCheck(!PetscIsInfOrNanReal(cloth->origin[c]), comm, PETSC_ERR_USER_INPUT, "-hc_origin: component %" PetscInt_FMT " is not finite", c);
   PetscCall(CheckPositive(comm, "-hc_ks", cloth->material[CLOTH_STRUCTURAL].k, PETSC_FALSE));
   PetscCall(CheckPositive(comm, "-hc_kc", cloth->material[CLOTH_STRUCTURAL].kc, PETSC_FALSE));
@@ -235,17 +238,10 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  PetscCall(ClothBlowupSetUp(cloth));
   cloth->setupcalled = PETSC_TRUE;
   if (cloth->view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
   if (cloth->test_jacobian) PetscCall(ClothEffectsTestJacobian(cloth));
-  PetscFunctionReturn(0);
-}
-
-/* Non-finite energy means the state blew up: stop loudly rather than write garbage */
-static PetscErrorCode CheckFinite(Cloth cloth)
-{
-  PetscFunctionBegin;
-  PetscCheck(!PetscIsInfOrNanReal(cloth->stats.kinetic_energy + cloth->stats.potential_energy), PetscObjectComm((PetscObject)cloth), PETSC_ERR_FP, "Step %" PetscInt_FMT " (t = %g): the state is no longer finite (%s with -hc_dt %g); lower -hc_dt or use -hc_integrator implicit or hybrid", cloth->step, (double)cloth->time, ClothIntegrators[cloth->integrator], (double)cloth->dt);
   PetscFunctionReturn(0);
 }
 
@@ -280,7 +276,7 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->stats.step         = cloth->step;
   cloth->stats.time         = cloth->time;
   cloth->stats.wall_seconds = t1 - t0;
-  PetscCall(CheckFinite(cloth));
+  PetscCall(ClothBlowupCheck(cloth));
   PetscFunctionReturn(0);
 }
 
@@ -357,24 +353,17 @@ static PetscErrorCode RunSteps(Cloth cloth)
 
 /*@
   ClothRun - runs -hc_steps steps, writing output every -hc_output_every steps. The output file
-  is marked complete only when the run ends well; a run that fails closes it as incomplete.
+  is marked complete only when the run ends well. A run that fails leaves the file as it was after
+  its last output step (flushed, marked incomplete): closing it here would be collective HDF5 work
+  while PETSc's error handler may be holding the other ranks, so ClothDestroy closes it.
 @*/
 PetscErrorCode ClothRun(Cloth cloth)
 {
-  PetscErrorCode ierr;
-
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   PetscCall(ClothSetUp(cloth));
   if (cloth->output[0]) PetscCall(ClothOutputOpen(cloth));
-  ierr = RunSteps(cloth);
-  if (ierr && cloth->out) {
-    /* keep what was written, marked incomplete, then pass the error on */
-    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-    (void)ClothOutputClose(cloth, PETSC_FALSE);
-    PetscCall(PetscPopErrorHandler());
-  }
-  PetscCall(ierr);
+  PetscCall(RunSteps(cloth));
   if (cloth->out) PetscCall(ClothOutputClose(cloth, PETSC_TRUE));
   PetscFunctionReturn(0);
 }

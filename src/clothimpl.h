@@ -124,6 +124,7 @@ struct _p_Cloth {
   PetscBool *implicit_particle; /* owned + ghosts: touches an implicit spring (pinned: never) */
   PetscBool  all_rows;
   PetscBool  reverse_forces; /* -hc_ghost_forces reverse */
+  PetscReal  blowup_factor, energy_scale; /* blowup.c */
   PetscBool *crossing;        /* owned: its subregion has particles on other ranks */
   PetscBool  local_solve;     /* -hc_subregion_solve local */
   KSP        ksp_local, ksp_cross;
@@ -190,6 +191,9 @@ PETSC_INTERN PetscErrorCode ClothComputeEnergies(Cloth, PetscReal *, PetscReal *
 
 /* criterion and subregions (criterion.c) */
 PETSC_INTERN PetscErrorCode ClothEvaluateCriterion(Cloth);
+PETSC_INTERN PetscErrorCode ClothFamilyStiffness(Cloth, PetscReal[], PetscReal[]);
+PETSC_INTERN PetscErrorCode ClothBlowupSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothBlowupCheck(Cloth);
 PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *, PetscInt *, PetscInt *);
 
 /* the implicit system (system.c) */

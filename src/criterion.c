@@ -22,17 +22,17 @@ static PetscErrorCode AllSprings(Cloth cloth, PetscBool implicit)
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode HybridSplit(Cloth cloth)
+/* k_F and kd_F of every owned particle and family (the rule above), CLOTH_NUM_FAMILIES each,
+   from the current positions (their ghosts must be current) */
+PetscErrorCode ClothFamilyStiffness(Cloth cloth, PetscReal kmax[], PetscReal kdmax[])
 {
-  const PetscInt  nl = cloth->nlocal, nt = nl + cloth->nghost;
-  const PetscReal h  = cloth->dt;
-  PetscReal      *kmax, *kdmax, *bits, *ghostbits;
-  Vec             Xl;
+  const PetscInt     nl = cloth->nlocal;
+  Vec                Xl;
   const PetscScalar *x;
 
   PetscFunctionBegin;
-  PetscCall(PetscCalloc2(CLOTH_NUM_FAMILIES * nl, &kmax, CLOTH_NUM_FAMILIES * nl, &kdmax));
-  PetscCall(PetscMalloc2(nl, &bits, nt, &ghostbits));
+  PetscCall(PetscArrayzero(kmax, CLOTH_NUM_FAMILIES * nl));
+  PetscCall(PetscArrayzero(kdmax, CLOTH_NUM_FAMILIES * nl));
   PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
   PetscCall(VecGetArrayRead(Xl, &x));
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
@@ -52,6 +52,19 @@ static PetscErrorCode HybridSplit(Cloth cloth)
   }
   PetscCall(VecRestoreArrayRead(Xl, &x));
   PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode HybridSplit(Cloth cloth)
+{
+  const PetscInt  nl = cloth->nlocal, nt = nl + cloth->nghost;
+  const PetscReal h  = cloth->dt;
+  PetscReal      *kmax, *kdmax, *bits, *ghostbits;
+
+  PetscFunctionBegin;
+  PetscCall(PetscMalloc2(CLOTH_NUM_FAMILIES * nl, &kmax, CLOTH_NUM_FAMILIES * nl, &kdmax));
+  PetscCall(PetscMalloc2(nl, &bits, nt, &ghostbits));
+  PetscCall(ClothFamilyStiffness(cloth, kmax, kdmax));
   for (PetscInt l = 0; l < nl; l++) {
     PetscInt pass = 0;
 

@@ -464,10 +464,8 @@ PetscErrorCode ClothOutputClose(Cloth cloth, PetscBool complete)
 
   PetscFunctionBegin;
   if (!out) PetscFunctionReturn(0);
-  if (complete) {
-    PetscCall(FlushStats(cloth));
-    PetscCall(WriteAttribute(cloth, out->file, "complete", H5T_NATIVE_INT, &one));
-  }
+  PetscCall(FlushStats(cloth)); /* the steps since the last output step were good ones too */
+  if (complete) PetscCall(WriteAttribute(cloth, out->file, "complete", H5T_NATIVE_INT, &one));
   H5Dclose(out->stats);
   H5Tclose(out->stats_type);
   OUTCHECK(H5Fclose(out->file), "close the file");

@@ -1,0 +1,92 @@
+/* Blow-up detection. After every step the state must be finite and the kinetic energy must stay
+   below -hc_blowup_factor (default 10) times the cloth's energy scale: what it holds at the start
+   (its kinetic and elastic energy) plus what it could gain by falling its own size,
+   m_total 9.81 L, L the diagonal of its initial bounding box. A run that breaks either stops with
+   the step, the particle with the largest kappa, and the likely cause; the output keeps every
+   step before it, marked incomplete. */
+#include "clothimpl.h"
+
+PetscErrorCode ClothBlowupSetUp(Cloth cloth)
+{
+  MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
+  const PetscScalar *x;
+  PetscReal          local[7] = {0, PETSC_MAX_REAL, PETSC_MAX_REAL, PETSC_MAX_REAL, -PETSC_MAX_REAL, -PETSC_MAX_REAL, -PETSC_MAX_REAL}, mass, lo[3], hi[3], L;
+
+  PetscFunctionBegin;
+  PetscCall(VecGetArrayRead(cloth->X, &x));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    local[0] += cloth->mass[l];
+    for (PetscInt c = 0; c < 3; c++) {
+      local[1 + c] = PetscMin(local[1 + c], x[3 * l + c]);
+      local[4 + c] = PetscMax(local[4 + c], x[3 * l + c]);
+    }
+  }
+  PetscCall(VecRestoreArrayRead(cloth->X, &x));
+  PetscCall(MPIU_Allreduce(&local[0], &mass, 1, MPIU_REAL, MPIU_SUM, comm));
+  PetscCall(MPIU_Allreduce(&local[1], lo, 3, MPIU_REAL, MPIU_MIN, comm));
+  PetscCall(MPIU_Allreduce(&local[4], hi, 3, MPIU_REAL, MPIU_MAX, comm));
+  L                   = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
+  cloth->energy_scale = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
+  PetscFunctionReturn(0);
+}
+
+/* The particle with the largest kappa, as (kappa, input index, k, kd, m) on every rank */
+static PetscErrorCode WorstParticle(Cloth cloth, PetscReal worst[5])
+{
+  const PetscInt nl = cloth->nlocal;
+  PetscReal     *kmax, *kdmax, mine[5] = {-1, -1, 0, 0, 0}, *all;
+  PetscMPIInt    size;
+
+  PetscFunctionBegin;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(PetscMalloc2(CLOTH_NUM_FAMILIES * nl, &kmax, CLOTH_NUM_FAMILIES * nl, &kdmax));
+  PetscCall(ClothFamilyStiffness(cloth, kmax, kdmax));
+  for (PetscInt l = 0; l < nl; l++) {
+    if (cloth->pinned[l]) continue;
+    for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) {
+      const PetscReal k = kmax[CLOTH_NUM_FAMILIES * l + f], kd = kdmax[CLOTH_NUM_FAMILIES * l + f], kappa = (cloth->dt / cloth->mass[l]) * (k * cloth->dt + 2 * kd);
+
+      if (kappa > mine[0]) {
+        mine[0] = kappa;
+        mine[1] = cloth->input_of_global[l];
+        mine[2] = k;
+        mine[3] = kd;
+        mine[4] = cloth->mass[l];
+      }
+    }
+  }
+  PetscCall(PetscFree2(kmax, kdmax));
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
+  PetscCall(PetscMalloc1(5 * size, &all));
+  PetscCallMPI(MPI_Allgather(mine, 5, MPIU_REAL, all, 5, MPIU_REAL, PetscObjectComm((PetscObject)cloth)));
+  for (PetscInt c = 0; c < 5; c++) worst[c] = all[c];
+  for (PetscMPIInt r = 1; r < size; r++)
+    if (all[5 * r] > worst[0])
+      for (PetscInt c = 0; c < 5; c++) worst[c] = all[5 * r + c];
+  PetscCall(PetscFree(all));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothBlowupCheck(Cloth cloth)
+{
+  const ClothStats *s      = &cloth->stats;
+  const PetscBool   finite = (PetscBool)!PetscIsInfOrNanReal(s->kinetic_energy + s->potential_energy);
+  const PetscReal   bound  = cloth->blowup_factor * cloth->energy_scale;
+  PetscReal         worst[5];
+  char              what[256], cause[512];
+
+  PetscFunctionBegin;
+  if (finite && s->kinetic_energy <= bound) PetscFunctionReturn(0);
+  PetscCall(WorstParticle(cloth, worst));
+  if (finite) PetscCall(PetscSNPrintf(what, sizeof(what), "the kinetic energy %g J is above the bound %g J (-hc_blowup_factor %g)", (double)s->kinetic_energy, (double)bound, (double)cloth->blowup_factor));
+  else PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite"));
+  if ((cloth->integrator == CLOTH_EXPLICIT || cloth->integrator == CLOTH_RK4) && worst[0] > cloth->threshold) {
+    /* the step at which that particle's kappa = (h/m)(k h + 2 kd) meets the threshold */
+    const PetscReal k = worst[2], kd = worst[3], m = worst[4], hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * cloth->threshold * m)) / (2 * k) : cloth->threshold * m / (2 * kd);
+
+    PetscCall(PetscSNPrintf(cause, sizeof(cause), "kappa = %.3g at particle %d with %s integration (its k = %g, kd = %g, m = %g); lower -hc_dt below %.3g, where kappa = %g, or use -hc_integrator hybrid", (double)worst[0], (int)worst[1], ClothIntegrators[cloth->integrator], (double)k, (double)kd, (double)m, (double)hmax, (double)cloth->threshold));
+  } else {
+    PetscCall(PetscSNPrintf(cause, sizeof(cause), "the largest kappa is %.3g, at particle %d; with %s integration the linearised step is the likely cause: lower -hc_dt", (double)worst[0], (int)worst[1], ClothIntegrators[cloth->integrator]));
+  }
+  SETERRQ(PetscObjectComm((PetscObject)cloth), PETSC_ERR_FP, "Step %" PetscInt_FMT " (t = %g): %s. %s", cloth->step, (double)cloth->time, what, cause);
+}
