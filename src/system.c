@@ -265,6 +265,15 @@ PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
   PetscCall(VecRestoreArray(cloth->dv, &guess));
 
   PetscCall(PetscLogEventBegin(CLOTH_Solve, cloth, 0, 0, 0));
+  if (cloth->explicit_guess) {
+    /* where h^2 k/m is large the explicit update can be a far worse guess than none (its residual
+       thousands of times |b|, which also trips the divergence test): then start from zero */
+    PetscCall(MatMult(cloth->A, cloth->dv, cloth->r));
+    PetscCall(VecAYPX(cloth->r, -1.0, cloth->b));
+    PetscCall(VecNorm(cloth->r, NORM_2, &rnorm));
+    PetscCall(VecNorm(cloth->b, NORM_2, &bnorm));
+    if (rnorm > bnorm) PetscCall(VecSet(cloth->dv, 0));
+  }
   if (cloth->local_solve) {
     PetscCall(ClothSubregionSolve(cloth));
     reason = cloth->stats.ksp_reason;
