@@ -45,3 +45,20 @@ def test_non_finite_state_is_caught_at_once(tmp_path):
     message = " ".join(petsc_error_message(proc.stdout + proc.stderr))
     step = int(re.search(r"Step (\d+)", message).group(1))
     assert step < 10 and "kappa = " in message
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.parametrize("dt", ["1e-2", "3e-2"])
+def test_stiff_hybrid_at_a_large_step_stays_stable(tmp_path, ranks, dt):
+    # h^2 k/m near 4e4 at the corners: the explicit update is a far worse initial guess than zero
+    # there (its residual 25,000 |b|), which used to fail the solve and blow the cloth up
+    out = tmp_path / "stiff.h5"
+    steps = str(int(0.5 / float(dt)))
+    run_hycloth(["-hc_nx", "8", "-hc_ny", "8", "-hc_width", "0.5", "-hc_height", "0.5", "-hc_ks", "1e5", "-hc_kc", "1e5",
+                 "-hc_kshear", "2.5e4", "-hc_kbend", "2e3", "-hc_kd", "0.001", "-hc_dt", dt, "-hc_steps", steps,
+                 "-hc_output_every", steps, "-hc_output", out], ranks=ranks, cwd=tmp_path)
+    with h5py.File(out, "r") as f:
+        s = f["stats"][:]
+        assert f.attrs["complete"] == 1 and np.all(s["ksp_reason"] > 0)
+        # a damped cloth hanging from its corners at this step: it stays near rest
+        assert s["kinetic_energy"].max() < 1e-3
