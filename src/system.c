@@ -241,6 +241,16 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscFunctionReturn(0);
 }
 
+/* |b - A dv| of the current dv */
+static PetscErrorCode ResidualNorm(Cloth cloth, PetscReal *rnorm)
+{
+  PetscFunctionBegin;
+  PetscCall(MatMult(cloth->A, cloth->dv, cloth->r));
+  PetscCall(VecAYPX(cloth->r, -1.0, cloth->b));
+  PetscCall(VecNorm(cloth->r, NORM_2, rnorm));
+  PetscFunctionReturn(0);
+}
+
 /* Solve for the implicit particles' dv. DV holds, on owned particles, the explicit update h f/m
    on entry (the paper's initial guess) and the solution on the implicit rows on exit. */
 PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
@@ -265,13 +275,11 @@ PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
   PetscCall(VecRestoreArray(cloth->dv, &guess));
 
   PetscCall(PetscLogEventBegin(CLOTH_Solve, cloth, 0, 0, 0));
+  PetscCall(VecNorm(cloth->b, NORM_2, &bnorm));
   if (cloth->explicit_guess) {
     /* where h^2 k/m is large the explicit update can be a far worse guess than none (its residual
        thousands of times |b|, which also trips the divergence test): then start from zero */
-    PetscCall(MatMult(cloth->A, cloth->dv, cloth->r));
-    PetscCall(VecAYPX(cloth->r, -1.0, cloth->b));
-    PetscCall(VecNorm(cloth->r, NORM_2, &rnorm));
-    PetscCall(VecNorm(cloth->b, NORM_2, &bnorm));
+    PetscCall(ResidualNorm(cloth, &rnorm));
     if (rnorm > bnorm) PetscCall(VecSet(cloth->dv, 0));
   }
   if (cloth->local_solve) {
@@ -283,10 +291,7 @@ PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
     PetscCall(KSPGetConvergedReason(cloth->ksp, &reason));
   }
   /* the true residual, whatever norm the KSP used (none, for fixed SOR sweeps) */
-  PetscCall(MatMult(cloth->A, cloth->dv, cloth->r));
-  PetscCall(VecAYPX(cloth->r, -1.0, cloth->b));
-  PetscCall(VecNorm(cloth->r, NORM_2, &rnorm));
-  PetscCall(VecNorm(cloth->b, NORM_2, &bnorm));
+  PetscCall(ResidualNorm(cloth, &rnorm));
   PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
   cloth->stats.ksp_reason   = reason;
   cloth->stats.ksp_residual = bnorm > 0 ? rnorm / bnorm : rnorm;
