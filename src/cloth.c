@@ -67,6 +67,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->material[CLOTH_SHEAR]      = (ClothSpringMaterial){10.0, 10.0, 0.005};
   c->material[CLOTH_BENDING]    = (ClothSpringMaterial){0.5, 0.5, 0.005};
   c->output_every    = 20;
+  c->restart_step    = -1;
   c->ksp_fail_error  = PETSC_TRUE;
   c->explicit_guess  = PETSC_TRUE;
   c->aij_fill        = PETSC_TRUE;
@@ -94,7 +95,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
   PetscInt  fail = cloth->ksp_fail_error, guess = cloth->explicit_guess, orient = cloth->horizontal, n = 3, npin = 0;
-  PetscBool set, flg;
+  PetscBool set, flg, checkpoint_every_set;
   char      output[PETSC_MAX_PATH_LEN];
   PetscInt  pins[4096];
 
@@ -108,6 +109,11 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(PetscOptionsReal("-hc_hybrid_threshold", "Bound on kappa = (h/m)(k_s h + 2 k_d) below which a particle's springs are explicit", "", cloth->threshold, &cloth->threshold, NULL));
   PetscCall(PetscOptionsString("-hc_output", "HDF5 output file (an XDMF file is written beside it); none for no output", "", output, output, sizeof(output), NULL));
   PetscCall(PetscOptionsInt("-hc_output_every", "Write positions and velocities every K steps", "", cloth->output_every, &cloth->output_every, NULL));
+  PetscCall(PetscOptionsString("-hc_checkpoint", "Checkpoint file: the whole state, replaced atomically every -hc_checkpoint_every steps and at the end", "", cloth->checkpoint, cloth->checkpoint, sizeof(cloth->checkpoint), &set));
+  PetscCheck(!set || cloth->checkpoint[0], comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint needs a file name");
+  PetscCall(PetscOptionsInt("-hc_checkpoint_every", "Write the checkpoint every K steps (default: -hc_output_every)", "", cloth->checkpoint_every, &cloth->checkpoint_every, &checkpoint_every_set));
+  PetscCall(PetscOptionsString("-hc_restart", "Resume from this checkpoint file (written by -hc_checkpoint) with the run's own options", "", cloth->restart, cloth->restart, sizeof(cloth->restart), &set));
+  PetscCheck(!set || cloth->restart[0], comm, PETSC_ERR_USER_INPUT, "-hc_restart needs a file name (a checkpoint written by -hc_checkpoint)");
   PetscCall(PetscOptionsString("-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)", "", cloth->mesh_file, cloth->mesh_file, sizeof(cloth->mesh_file), &set));
   PetscCheck(!set || cloth->mesh_file[0], comm, PETSC_ERR_USER_INPUT, "-hc_mesh needs a file name (a Wavefront OBJ file)");
   PetscCall(PetscOptionsInt("-hc_nx", "Grid particles along the width", "", cloth->nx, &cloth->nx, NULL));
@@ -176,6 +182,14 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(CheckPositive(comm, "-hc_dt", cloth->dt, PETSC_FALSE));
   PetscCheck(cloth->steps > 0, comm, PETSC_ERR_USER_INPUT, "-hc_steps must be positive, not %" PetscInt_FMT, cloth->steps);
   PetscCheck(cloth->output_every > 0, comm, PETSC_ERR_USER_INPUT, "-hc_output_every must be positive, not %" PetscInt_FMT, cloth->output_every);
+  if (!checkpoint_every_set) cloth->checkpoint_every = cloth->output_every;
+  PetscCheck(cloth->checkpoint_every > 0, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint_every must be positive, not %" PetscInt_FMT, cloth->checkpoint_every);
+  /* a checkpoint at an output step only: the output file then holds every step up to it, and a restart appends to it */
+  PetscCheck(!cloth->checkpoint[0] || !cloth->output[0] || cloth->checkpoint_every % cloth->output_every == 0, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint_every %" PetscInt_FMT " must be a multiple of -hc_output_every %" PetscInt_FMT, cloth->checkpoint_every, cloth->output_every);
+  if (cloth->checkpoint[0] && cloth->output[0]) {
+    PetscCall(PetscStrcmp(cloth->checkpoint, cloth->output, &flg));
+    PetscCheck(!flg, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint %s must not be the -hc_output file", cloth->checkpoint);
+  }
   PetscCall(CheckPositive(comm, "-hc_hybrid_threshold", cloth->threshold, PETSC_TRUE));
   if (!cloth->user_mesh && !cloth->mesh_file[0]) { /* the grid's own options */
     PetscCheck(cloth->nx >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_nx must be at least 2, not %" PetscInt_FMT, cloth->nx);
@@ -239,6 +253,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
   PetscCall(ClothBlowupSetUp(cloth));
+  if (cloth->restart[0]) PetscCall(ClothRestartRead(cloth));
   cloth->setupcalled = PETSC_TRUE;
   if (cloth->view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
   if (cloth->test_jacobian) PetscCall(ClothEffectsTestJacobian(cloth));
@@ -299,7 +314,8 @@ static PetscErrorCode WarnUnusedOptions(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start)
+/* `first`: the step this run started from (not 0 after -hc_restart), for the time left */
+static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start, PetscInt first)
 {
   const ClothStats *s = &cloth->stats;
   PetscLogDouble    now;
@@ -309,7 +325,7 @@ static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start)
   PetscFunctionBegin;
   PetscCall(PetscTime(&now));
   elapsed = now - start;
-  left    = elapsed / cloth->step * (cloth->steps - cloth->step);
+  left    = elapsed / (cloth->step - first) * (cloth->steps - cloth->step);
   PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "%6" PetscInt_FMT " t %.4f E %.6e (K %.3e U %.6e) implicit %" PetscInt_FMT " (%.1f%%) subregions %" PetscInt_FMT " (largest %" PetscInt_FMT ", %" PetscInt_FMT " across ranks) KSP %" PetscInt_FMT " %s res %.2e | %.1f s, %.1f s left\n", s->step, (double)s->time, (double)(s->kinetic_energy + s->potential_energy), (double)s->kinetic_energy, (double)s->potential_energy, s->implicit_particles, 100.0 * s->implicit_particles / PetscMax(1, nfree), s->subregions, s->largest_subregion, s->crossing_subregions, s->ksp_iterations, s->ksp_reason ? KSPConvergedReasons[s->ksp_reason] : "-", (double)s->ksp_residual, elapsed, left));
   PetscFunctionReturn(0);
 }
@@ -335,11 +351,13 @@ static PetscErrorCode RunSteps(Cloth cloth)
     if (cloth->out) PetscCall(ClothOutputStats(cloth));
     if (cloth->step % cloth->output_every == 0 || cloth->step == cloth->steps) {
       if (cloth->out) PetscCall(ClothOutputStep(cloth));
-      if (cloth->monitor) PetscCall(Monitor(cloth, start));
+      if (cloth->monitor) PetscCall(Monitor(cloth, start, first));
     }
+    /* after the output step: the output file then holds every step the checkpoint has seen */
+    if (cloth->checkpoint[0] && (cloth->step % cloth->checkpoint_every == 0 || cloth->step == cloth->steps)) PetscCall(ClothCheckpointWrite(cloth));
     PetscCall(PetscTime(&now));
     if (tty && (now - last > 0.5 || cloth->step == cloth->steps)) {
-      const PetscReal left = (now - start) / cloth->step * (cloth->steps - cloth->step);
+      const PetscReal left = (now - start) / (cloth->step - first) * (cloth->steps - cloth->step);
 
       printf("\rstep %" PetscInt_FMT "/%" PetscInt_FMT "  t %.3f  %.0f s elapsed, %.0f s left   ", cloth->step, cloth->steps, (double)cloth->time, now - start, (double)left);
       if (cloth->step == cloth->steps) printf("\n");

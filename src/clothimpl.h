@@ -84,6 +84,10 @@ struct _p_Cloth {
   PetscReal           gravity[3];
   char                output[PETSC_MAX_PATH_LEN]; /* empty: no output */
   PetscInt            output_every;
+  char                checkpoint[PETSC_MAX_PATH_LEN]; /* -hc_checkpoint: empty for none */
+  PetscInt            checkpoint_every;
+  char                restart[PETSC_MAX_PATH_LEN]; /* -hc_restart: empty for a fresh start */
+  PetscInt            restart_step;                /* the step it resumed from, -1 for none */
   PetscBool           monitor, view, test_jacobian;
   ClothPartitioner    partitioner;
   PetscBool           ksp_fail_error;
@@ -225,5 +229,9 @@ PETSC_INTERN PetscErrorCode ClothOutputOpen(Cloth);
 PETSC_INTERN PetscErrorCode ClothOutputStats(Cloth);
 PETSC_INTERN PetscErrorCode ClothOutputStep(Cloth);
 PETSC_INTERN PetscErrorCode ClothOutputClose(Cloth, PetscBool);
+
+/* checkpoints (checkpoint.c) */
+PETSC_INTERN PetscErrorCode ClothCheckpointWrite(Cloth);
+PETSC_INTERN PetscErrorCode ClothRestartRead(Cloth);
 
 #endif

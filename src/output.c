@@ -9,13 +9,10 @@
    file that opens, holds every step written so far, and says it is incomplete. */
 #include "clothimpl.h"
 #include "effects/effect.h"
-#include <hdf5.h>
+#include "h5io.h"
+#include <unistd.h>
 
-#if defined(PETSC_USE_64BIT_INDICES)
-  #define H5T_NATIVE_PETSCINT H5T_NATIVE_LLONG
-#else
-  #define H5T_NATIVE_PETSCINT H5T_NATIVE_INT
-#endif
+#define OUTPUT_FORMAT "hycloth 1"
 
 typedef struct {
   int    step;
@@ -36,36 +33,7 @@ struct _ClothOutput {
   hsize_t   stats_written;
 };
 
-#define OUTCHECK(call, what) \
-  do { \
-    if ((call) < 0) SETERRQ(PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE, "Output file %s: HDF5 failed to %s (disk full, or not writable?)", cloth->out->h5, what); \
-  } while (0)
-
-static PetscErrorCode WriteAttribute(Cloth cloth, hid_t obj, const char *name, hid_t type, const void *value)
-{
-  hid_t space, attr;
-
-  PetscFunctionBegin;
-  space = H5Screate(H5S_SCALAR);
-  if (H5Aexists(obj, name) > 0) attr = H5Aopen(obj, name, H5P_DEFAULT);
-  else attr = H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT);
-  OUTCHECK(attr, "create an attribute");
-  OUTCHECK(H5Awrite(attr, type, value), "write an attribute");
-  H5Aclose(attr);
-  H5Sclose(space);
-  PetscFunctionReturn(0);
-}
-
-static PetscErrorCode WriteStringAttribute(Cloth cloth, hid_t obj, const char *name, const char *value)
-{
-  hid_t type = H5Tcopy(H5T_C_S1);
-
-  PetscFunctionBegin;
-  H5Tset_size(type, strlen(value) + 1);
-  PetscCall(WriteAttribute(cloth, obj, name, type, value));
-  H5Tclose(type);
-  PetscFunctionReturn(0);
-}
+#define OUTCHECK(call, what) ClothH5Check(cloth, call, cloth->out->h5, what)
 
 /* A dataset of rows x cols written whole by rank 0 (data NULL elsewhere) */
 static PetscErrorCode WriteRootDataset(Cloth cloth, hid_t group, const char *name, hid_t type, hsize_t rows, hsize_t cols, const void *data)
@@ -110,7 +78,7 @@ static PetscErrorCode WriteMesh(Cloth cloth)
   PetscCall(WriteRootDataset(cloth, group, "region", H5T_NATIVE_PETSCINT, cloth->np_global, 1, rank ? NULL : mesh->region));
   {
     const char *names = "0 structural, 1 shear, 2 bending";
-    PetscCall(WriteStringAttribute(cloth, group, "spring_families", names));
+    PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, group, "spring_families", names));
   }
   H5Gclose(group);
   PetscCall(PetscFree2(pinned, family));
@@ -126,7 +94,7 @@ static PetscErrorCode WriteShape(Cloth cloth, const char *name, const void *s, v
   PetscFunctionBegin;
   group = H5Gcreate2(colliders, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(group, "create a collider group");
-  PetscCall(WriteStringAttribute(cloth, group, "type", shape->type));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, group, "type", shape->type));
   for (PetscInt i = 0; i < shape->n; i++) {
     const hsize_t cols = shape->cols[i] > 1 ? (hsize_t)shape->cols[i] : 1, dims[2] = {(hsize_t)shape->lens[i] / cols, cols};
     hid_t         space = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), attr = H5Acreate2(group, shape->names[i], H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
@@ -137,6 +105,118 @@ static PetscErrorCode WriteShape(Cloth cloth, const char *name, const void *s, v
     H5Sclose(space);
   }
   H5Gclose(group);
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode AddFrame(struct _ClothOutput *, PetscInt, PetscReal);
+static PetscErrorCode WriteXDMF(Cloth);
+
+/* The compound type of a /stats row */
+static hid_t StatsType(void)
+{
+  hid_t type = H5Tcreate(H5T_COMPOUND, sizeof(StatsRow));
+
+#define STATS_FIELD(name, t) H5Tinsert(type, #name, HOFFSET(StatsRow, name), t)
+  STATS_FIELD(step, H5T_NATIVE_INT);
+  STATS_FIELD(time, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(kinetic_energy, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(potential_energy, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(implicit_particles, H5T_NATIVE_INT);
+  STATS_FIELD(subregions, H5T_NATIVE_INT);
+  STATS_FIELD(largest_subregion, H5T_NATIVE_INT);
+  STATS_FIELD(crossing_subregions, H5T_NATIVE_INT);
+  STATS_FIELD(ksp_iterations, H5T_NATIVE_INT);
+  STATS_FIELD(ksp_residual, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(ksp_reason, H5T_NATIVE_INT);
+  STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
+#undef STATS_FIELD
+  return type;
+}
+
+/* -hc_restart, and -hc_output is already there: the file of the run being resumed. It must hold
+   the checkpoint's step; the steps after it (written after the checkpoint, before the run stopped)
+   and their stats rows are dropped, and the run goes on appending, so that the file ends up as
+   the uninterrupted run's. Anything else is refused and left as it is. */
+static PetscErrorCode OutputReopen(Cloth cloth)
+{
+  MPI_Comm             comm = PetscObjectComm((PetscObject)cloth);
+  struct _ClothOutput *out  = cloth->out;
+  const PetscInt       ckpt = cloth->restart_step;
+  char                 format[64], name[32];
+  hid_t                fapl, steps, stype, space;
+  hsize_t              nstats, keep = 0;
+  H5G_info_t           info;
+  PetscInt             particles, first = 0, restarts = 0;
+  int                  zero = 0, *rowstep;
+
+  PetscFunctionBegin;
+  fapl      = ClothH5FileAccess(cloth);
+  out->file = H5Fopen(out->h5, H5F_ACC_RDWR, fapl);
+  H5Pclose(fapl);
+  PetscCheck(out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s exists but cannot be opened to go on with the restarted run (not HDF5, or not writable?): give -hc_output another name", out->h5);
+  PetscCall(ClothH5ReadStringAttribute(cloth, out->file, "format", format, sizeof(format)));
+  PetscCheck(!strcmp(format, OUTPUT_FORMAT), comm, PETSC_ERR_USER_INPUT, "-hc_output %s exists and is not hycloth output: give -hc_output another name to keep it", out->h5);
+  PetscCall(ClothH5ReadAttribute(cloth, out->h5, out->file, "particles", H5T_NATIVE_PETSCINT, &particles));
+  PetscCall(PetscSNPrintf(name, sizeof(name), "steps/%06d", (int)ckpt));
+  PetscCheck(particles == cloth->np_global && H5Lexists(out->file, "steps", H5P_DEFAULT) > 0 && H5Lexists(out->file, name, H5P_DEFAULT) > 0, comm, PETSC_ERR_USER_INPUT, "-hc_output %s does not hold step %" PetscInt_FMT ", where -hc_restart %s resumes: it is another run's output; give -hc_output another name to keep it", out->h5, ckpt, cloth->restart);
+  if (H5Aexists(out->file, "first_step") > 0) PetscCall(ClothH5ReadAttribute(cloth, out->h5, out->file, "first_step", H5T_NATIVE_PETSCINT, &first));
+
+  /* /stats: rows of steps first+1, first+2, ...; those up to the checkpoint stay */
+  out->stats      = H5Dopen2(out->file, "stats", H5P_DEFAULT);
+  out->stats_type = StatsType();
+  OUTCHECK(out->stats, "open /stats");
+  space = H5Dget_space(out->stats);
+  H5Sget_simple_extent_dims(space, &nstats, NULL);
+  H5Sclose(space);
+  PetscCall(PetscMalloc1(nstats + 1, &rowstep));
+  stype = H5Tcreate(H5T_COMPOUND, sizeof(int));
+  H5Tinsert(stype, "step", 0, H5T_NATIVE_INT);
+  if (nstats) OUTCHECK(H5Dread(out->stats, stype, H5S_ALL, H5S_ALL, H5P_DEFAULT, rowstep), "read /stats");
+  H5Tclose(stype);
+  while (keep < nstats && rowstep[keep] <= ckpt) keep++;
+  PetscCheck(keep ? rowstep[keep - 1] == ckpt : ckpt == first, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, keep ? rowstep[keep - 1] : (int)first, ckpt);
+  PetscCall(PetscFree(rowstep));
+  OUTCHECK(H5Dset_extent(out->stats, &keep), "shorten /stats");
+  out->stats_written = keep;
+
+  /* the output steps: names sort as numbers (six digits) */
+  steps = H5Gopen2(out->file, "steps", H5P_DEFAULT);
+  OUTCHECK(H5Gget_info(steps, &info), "read /steps");
+  {
+    PetscInt *later, nlater = 0;
+
+    PetscCall(PetscMalloc1(info.nlinks + 1, &later));
+    for (hsize_t i = 0; i < info.nlinks; i++) {
+      char   group[32];
+      int    step;
+      double t;
+      hid_t  g;
+
+      OUTCHECK(H5Lget_name_by_idx(steps, ".", H5_INDEX_NAME, H5_ITER_INC, i, group, sizeof(group), H5P_DEFAULT), "read /steps");
+      step = atoi(group);
+      if (step > ckpt) {
+        later[nlater++] = step;
+        continue;
+      }
+      g = H5Gopen2(steps, group, H5P_DEFAULT);
+      PetscCall(ClothH5ReadAttribute(cloth, out->h5, g, "time", H5T_NATIVE_DOUBLE, &t));
+      H5Gclose(g);
+      PetscCall(AddFrame(out, step, t));
+    }
+    for (PetscInt i = 0; i < nlater; i++) {
+      PetscCall(PetscSNPrintf(name, sizeof(name), "%06d", (int)later[i]));
+      OUTCHECK(H5Ldelete(steps, name, H5P_DEFAULT), "drop a step after the checkpoint");
+    }
+    PetscCall(PetscFree(later));
+  }
+  H5Gclose(steps);
+  PetscCall(ClothH5WriteAttribute(cloth, out->h5, out->file, "complete", H5T_NATIVE_INT, &zero));
+  PetscCall(ClothH5WriteAttribute(cloth, out->h5, out->file, "steps", H5T_NATIVE_PETSCINT, &cloth->steps));
+  if (H5Aexists(out->file, "restarts") > 0) PetscCall(ClothH5ReadAttribute(cloth, out->h5, out->file, "restarts", H5T_NATIVE_PETSCINT, &restarts));
+  restarts++;
+  PetscCall(ClothH5WriteAttribute(cloth, out->h5, out->file, "restarts", H5T_NATIVE_PETSCINT, &restarts));
+  OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");
+  PetscCall(WriteXDMF(cloth));
   PetscFunctionReturn(0);
 }
 
@@ -159,42 +239,58 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   dot = strrchr(dot, '.');
   if (dot) *dot = 0;
   PetscCall(PetscStrlcat(cloth->out->xmf, ".xmf", sizeof(cloth->out->xmf)));
-  H5Eset_auto2(H5E_DEFAULT, NULL, NULL); /* our own messages name the file */
-  fapl = H5Pcreate(H5P_FILE_ACCESS);
-  H5Pset_fapl_mpio(fapl, comm, MPI_INFO_NULL);
+  if (cloth->restart_step >= 0) { /* a restarted run goes on in the file it wrote, when it is there */
+    PetscMPIInt rank;
+    int         exists = 0;
+
+    PetscCallMPI(MPI_Comm_rank(comm, &rank));
+    if (!rank) exists = access(cloth->out->h5, F_OK) == 0;
+    PetscCallMPI(MPI_Bcast(&exists, 1, MPI_INT, 0, comm));
+    if (exists) {
+      PetscCall(OutputReopen(cloth));
+      PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
+      PetscFunctionReturn(0);
+    }
+  }
+  fapl             = ClothH5FileAccess(cloth);
   cloth->out->file = H5Fcreate(cloth->out->h5, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
   H5Pclose(fapl);
   PetscCheck(cloth->out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s: cannot create the file (does its directory exist, is it writable?)", cloth->out->h5);
 
   PetscCallMPI(MPI_Comm_size(comm, &size));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "complete", H5T_NATIVE_INT, &zero));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "particles", H5T_NATIVE_PETSCINT, &cloth->np_global));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "springs_structural", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_STRUCTURAL]));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "springs_shear", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_SHEAR]));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "springs_bending", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_BENDING]));
-  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "integrator", ClothIntegrators[cloth->integrator]));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "dt", H5T_NATIVE_DOUBLE, &dt));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "hybrid_threshold", H5T_NATIVE_DOUBLE, &threshold));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "steps", H5T_NATIVE_PETSCINT, &cloth->steps));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "output_every", H5T_NATIVE_PETSCINT, &cloth->output_every));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "complete", H5T_NATIVE_INT, &zero));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "particles", H5T_NATIVE_PETSCINT, &cloth->np_global));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "springs_structural", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_STRUCTURAL]));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "springs_shear", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_SHEAR]));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "springs_bending", H5T_NATIVE_PETSCINT, &cloth->counts[CLOTH_BENDING]));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "integrator", ClothIntegrators[cloth->integrator]));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "dt", H5T_NATIVE_DOUBLE, &dt));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "hybrid_threshold", H5T_NATIVE_DOUBLE, &threshold));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "steps", H5T_NATIVE_PETSCINT, &cloth->steps));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "output_every", H5T_NATIVE_PETSCINT, &cloth->output_every));
   value = size;
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "ranks", H5T_NATIVE_INT, &value));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "ranks", H5T_NATIVE_INT, &value));
   PetscCall(PetscOptionsGetAll(NULL, &options));
-  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "options", options));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "options", options));
   PetscCall(PetscFree(options));
-  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "format", "hycloth 1"));
-  PetscCall(WriteStringAttribute(cloth, cloth->out->file, "partition", ClothPartitioners[cloth->partitioner]));
-  PetscCall(WriteAttribute(cloth, cloth->out->file, "edge_cut", H5T_NATIVE_PETSCINT, &cloth->edge_cut));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "format", OUTPUT_FORMAT));
+  {
+    const PetscInt first = PetscMax(0, cloth->restart_step);
+
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "first_step", H5T_NATIVE_PETSCINT, &first));
+  }
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "partition", ClothPartitioners[cloth->partitioner]));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "edge_cut", H5T_NATIVE_PETSCINT, &cloth->edge_cut));
   {
     double imbalance = cloth->load_imbalance;
 
-    PetscCall(WriteAttribute(cloth, cloth->out->file, "load_imbalance", H5T_NATIVE_DOUBLE, &imbalance));
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "load_imbalance", H5T_NATIVE_DOUBLE, &imbalance));
   }
   {
     double e[2] = {cloth->stats.kinetic_energy, cloth->stats.potential_energy};
 
-    PetscCall(WriteAttribute(cloth, cloth->out->file, "initial_kinetic_energy", H5T_NATIVE_DOUBLE, &e[0]));
-    PetscCall(WriteAttribute(cloth, cloth->out->file, "initial_potential_energy", H5T_NATIVE_DOUBLE, &e[1]));
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "initial_kinetic_energy", H5T_NATIVE_DOUBLE, &e[0]));
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "initial_potential_energy", H5T_NATIVE_DOUBLE, &e[1]));
   }
   PetscCall(WriteMesh(cloth));
 
@@ -207,21 +303,7 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   H5Gclose(group);
 
   /* /stats: an extendible table of compound rows */
-  cloth->out->stats_type = H5Tcreate(H5T_COMPOUND, sizeof(StatsRow));
-#define STATS_FIELD(name, type) H5Tinsert(cloth->out->stats_type, #name, HOFFSET(StatsRow, name), type)
-  STATS_FIELD(step, H5T_NATIVE_INT);
-  STATS_FIELD(time, H5T_NATIVE_DOUBLE);
-  STATS_FIELD(kinetic_energy, H5T_NATIVE_DOUBLE);
-  STATS_FIELD(potential_energy, H5T_NATIVE_DOUBLE);
-  STATS_FIELD(implicit_particles, H5T_NATIVE_INT);
-  STATS_FIELD(subregions, H5T_NATIVE_INT);
-  STATS_FIELD(largest_subregion, H5T_NATIVE_INT);
-  STATS_FIELD(crossing_subregions, H5T_NATIVE_INT);
-  STATS_FIELD(ksp_iterations, H5T_NATIVE_INT);
-  STATS_FIELD(ksp_residual, H5T_NATIVE_DOUBLE);
-  STATS_FIELD(ksp_reason, H5T_NATIVE_INT);
-  STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
-#undef STATS_FIELD
+  cloth->out->stats_type = StatsType();
   space = H5Screate_simple(1, &dims, &maxdims);
   dcpl  = H5Pcreate(H5P_DATASET_CREATE);
   H5Pset_chunk(dcpl, 1, &chunk);
@@ -284,39 +366,6 @@ static PetscErrorCode FlushStats(Cloth cloth)
   }
   out->stats_written = total;
   out->nrows         = 0;
-  PetscFunctionReturn(0);
-}
-
-/* One block vector in input order into group/name, each rank writing its own rows */
-static PetscErrorCode WriteNatural(Cloth cloth, hid_t group, const char *name, Vec v)
-{
-  const PetscScalar *a;
-  PetscInt           lo, hi;
-  hsize_t            dims[2] = {(hsize_t)cloth->np_global, 3}, start[2], count[2];
-  hid_t              fspace, mspace, dset, dxpl;
-
-  PetscFunctionBegin;
-  PetscCall(VecScatterBegin(cloth->to_natural, v, cloth->natural, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(cloth->to_natural, v, cloth->natural, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecGetOwnershipRange(cloth->natural, &lo, &hi));
-  start[0] = lo / 3;
-  start[1] = 0;
-  count[0] = (hi - lo) / 3;
-  count[1] = 3;
-  fspace   = H5Screate_simple(2, dims, NULL);
-  dset     = H5Dcreate2(group, name, H5T_NATIVE_DOUBLE, fspace, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  OUTCHECK(dset, "create a step dataset");
-  H5Sselect_hyperslab(fspace, H5S_SELECT_SET, start, NULL, count, NULL);
-  mspace = H5Screate_simple(2, count, NULL);
-  dxpl   = H5Pcreate(H5P_DATASET_XFER);
-  H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE);
-  PetscCall(VecGetArrayRead(cloth->natural, &a));
-  OUTCHECK(H5Dwrite(dset, H5T_NATIVE_DOUBLE, mspace, fspace, dxpl, a), "write a step");
-  PetscCall(VecRestoreArrayRead(cloth->natural, &a));
-  H5Pclose(dxpl);
-  H5Sclose(mspace);
-  H5Sclose(fspace);
-  H5Dclose(dset);
   PetscFunctionReturn(0);
 }
 
@@ -384,6 +433,21 @@ static PetscErrorCode WriteParticleFields(Cloth cloth, hid_t group)
   PetscFunctionReturn(0);
 }
 
+/* The list of output steps the XDMF file shows */
+static PetscErrorCode AddFrame(struct _ClothOutput *out, PetscInt step, PetscReal time)
+{
+  PetscFunctionBegin;
+  if (out->nframes == out->maxframes) {
+    out->maxframes = PetscMax(64, 2 * out->maxframes);
+    PetscCall(PetscRealloc(out->maxframes * sizeof(PetscInt), &out->frame_step));
+    PetscCall(PetscRealloc(out->maxframes * sizeof(PetscReal), &out->frame_time));
+  }
+  out->frame_step[out->nframes] = step;
+  out->frame_time[out->nframes] = time;
+  out->nframes++;
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode WriteXDMF(Cloth cloth)
 {
   struct _ClothOutput *out = cloth->out;
@@ -435,22 +499,15 @@ PetscErrorCode ClothOutputStep(Cloth cloth)
   PetscCall(PetscSNPrintf(name, sizeof(name), "/steps/%06d", (int)cloth->step));
   group = H5Gcreate2(out->file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(group, "create a step group");
-  PetscCall(WriteAttribute(cloth, group, "time", H5T_NATIVE_DOUBLE, &t));
-  PetscCall(WriteAttribute(cloth, group, "step", H5T_NATIVE_PETSCINT, &cloth->step));
-  PetscCall(WriteNatural(cloth, group, "position", cloth->X));
-  PetscCall(WriteNatural(cloth, group, "velocity", cloth->V));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, group, "time", H5T_NATIVE_DOUBLE, &t));
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, group, "step", H5T_NATIVE_PETSCINT, &cloth->step));
+  PetscCall(ClothH5WriteNatural(cloth, cloth->out->h5, group, "position", cloth->X));
+  PetscCall(ClothH5WriteNatural(cloth, cloth->out->h5, group, "velocity", cloth->V));
   PetscCall(WriteParticleFields(cloth, group));
   H5Gclose(group);
   PetscCall(FlushStats(cloth));
   OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");
-  if (out->nframes == out->maxframes) {
-    out->maxframes = PetscMax(64, 2 * out->maxframes);
-    PetscCall(PetscRealloc(out->maxframes * sizeof(PetscInt), &out->frame_step));
-    PetscCall(PetscRealloc(out->maxframes * sizeof(PetscReal), &out->frame_time));
-  }
-  out->frame_step[out->nframes] = cloth->step;
-  out->frame_time[out->nframes] = cloth->time;
-  out->nframes++;
+  PetscCall(AddFrame(out, cloth->step, cloth->time));
   PetscCall(WriteXDMF(cloth));
   PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
@@ -465,7 +522,7 @@ PetscErrorCode ClothOutputClose(Cloth cloth, PetscBool complete)
   PetscFunctionBegin;
   if (!out) PetscFunctionReturn(0);
   PetscCall(FlushStats(cloth)); /* the steps since the last output step were good ones too */
-  if (complete) PetscCall(WriteAttribute(cloth, out->file, "complete", H5T_NATIVE_INT, &one));
+  if (complete) PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, out->file, "complete", H5T_NATIVE_INT, &one));
   H5Dclose(out->stats);
   H5Tclose(out->stats_type);
   OUTCHECK(H5Fclose(out->file), "close the file");

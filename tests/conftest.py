@@ -1,7 +1,9 @@
 """Shared helpers for the pytest tests that run the hycloth executable under mpiexec."""
 import os
 import re
+import signal
 import subprocess
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -63,3 +65,39 @@ def petsc_error_message(text):
 def h5_str(value):
     """An HDF5 string attribute as str (h5py gives fixed-length strings as bytes)."""
     return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def session_process_groups(sid):
+    """The process groups of the session `sid`: mpiexec's own and those it puts each rank in
+    (Open MPI starts every rank in a process group of its own, so killing mpiexec's group alone
+    leaves the ranks running and writing)."""
+    groups = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as fh:
+                stat = fh.read()
+        except OSError:
+            continue
+        rest = stat[stat.rindex(")") + 2:].split()  # fields after "pid (comm)"
+        state, pgrp, session = rest[0], int(rest[2]), int(rest[3])
+        if session == sid and state != "Z":
+            comm = stat[stat.index("(") + 1:stat.rindex(")")]
+            groups.setdefault(pgrp, []).append(comm)
+    return groups
+
+
+def kill_run(proc):
+    """SIGKILL a run started with start_new_session=True: the ranks first, then mpiexec, all by
+    their process groups, and wait until none is left (so that nothing holds its files)."""
+    for pgrp in sorted(session_process_groups(proc.pid), key=lambda g: g == proc.pid):
+        try:
+            os.killpg(pgrp, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    proc.wait(timeout=TIMEOUT)
+    deadline = time.monotonic() + 30
+    while session_process_groups(proc.pid):
+        assert time.monotonic() < deadline, session_process_groups(proc.pid)
+        time.sleep(0.02)

@@ -1,7 +1,6 @@
 """The HDF5 file and its XDMF companion: layout, values, what VTK's XDMF reader (ParaView's) sees,
 and that a run killed part way leaves a readable file marked incomplete."""
 import os
-import signal
 import subprocess
 import time
 
@@ -12,7 +11,7 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from vtkmodules.vtkIOXdmf2 import vtkXdmfReader
 
-from conftest import TIMEOUT, h5_str, hycloth_command, run_hycloth
+from conftest import h5_str, hycloth_command, kill_run, run_hycloth, session_process_groups
 
 NX, NY, STEPS, EVERY, DT = 6, 5, 10, 4, 1e-3
 FRAMES = [0, 4, 8, 10]  # step 0, every EVERY steps, and the last step
@@ -203,27 +202,6 @@ def test_xdmf_opens_in_vtk(small_run):
     np.testing.assert_allclose(velocity, velocity_last, rtol=0, atol=0)
 
 
-def session_process_groups(sid):
-    """The process groups of the session `sid`: mpiexec's own and those it puts each rank in
-    (Open MPI starts every rank in a process group of its own, so killing mpiexec's group alone
-    leaves the ranks running and writing)."""
-    groups = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as fh:
-                stat = fh.read()
-        except OSError:
-            continue
-        rest = stat[stat.rindex(")") + 2:].split()  # fields after "pid (comm)"
-        state, pgrp, session = rest[0], int(rest[2]), int(rest[3])
-        if session == sid and state != "Z":
-            comm = stat[stat.index("(") + 1:stat.rindex(")")]
-            groups.setdefault(pgrp, []).append(comm)
-    return groups
-
-
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_killed_run_is_readable_and_incomplete(tmp_path, ranks):
     out = tmp_path / "killed.h5"
@@ -243,17 +221,7 @@ def test_killed_run_is_readable_and_incomplete(tmp_path, ranks):
         groups = session_process_groups(proc.pid)
         assert sum(names.count("hycloth") for names in groups.values()) == ranks, groups
     finally:
-        # the ranks first, then mpiexec, all by their group ids
-        for pgrp in sorted(session_process_groups(proc.pid), key=lambda g: g == proc.pid):
-            try:
-                os.killpg(pgrp, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        proc.wait(timeout=TIMEOUT)
-    deadline = time.monotonic() + 30
-    while session_process_groups(proc.pid):  # the ranks gone too, so nothing holds the file
-        assert time.monotonic() < deadline, session_process_groups(proc.pid)
-        time.sleep(0.02)
+        kill_run(proc)
 
     with h5py.File(out, "r") as f:
         assert f.attrs["complete"] == 0
