@@ -13,6 +13,16 @@ hid_t ClothH5FileAccess(Cloth cloth)
   return fapl;
 }
 
+PetscErrorCode ClothH5Failed(Cloth cloth, PetscBool failed, const char path[], const char what[], const char hint[])
+{
+  PetscBool any;
+
+  PetscFunctionBegin;
+  PetscCall(MPIU_Allreduce(&failed, &any, 1, MPIU_BOOL, MPI_LOR, PetscObjectComm((PetscObject)cloth)));
+  PetscCheck(!any, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE, "File %s: HDF5 failed to %s (%s)", path, what, hint);
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothH5WriteAttribute(Cloth cloth, const char path[], hid_t obj, const char name[], hid_t type, const void *value)
 {
   hid_t space, attr;
@@ -137,7 +147,7 @@ PetscErrorCode ClothH5ReadNatural(Cloth cloth, const char path[], hid_t group, c
   PetscCall(VecGetArray(cloth->natural, &a));
   err = H5Dread(dset, H5T_NATIVE_DOUBLE, mspace, fspace, dxpl, a);
   PetscCall(VecRestoreArray(cloth->natural, &a));
-  PetscCheck(err >= 0, comm, PETSC_ERR_FILE_READ, "File %s: cannot read dataset '%s'", path, name);
+  PetscCall(ClothH5Failed(cloth, (PetscBool)(err < 0), path, "read a dataset", "is the file damaged?"));
   H5Pclose(dxpl);
   H5Sclose(mspace);
   H5Sclose(fspace);

@@ -12,12 +12,12 @@
   #define H5T_NATIVE_PETSCINT H5T_NATIVE_INT
 #endif
 
-/* an HDF5 call that returned < 0: the file, and what it failed to do */
-#define ClothH5Check(cloth, call, path, what) \
-  do { \
-    if ((call) < 0) SETERRQ(PetscObjectComm((PetscObject)(cloth)), PETSC_ERR_FILE_WRITE, "File %s: HDF5 failed to %s (disk full, or not writable?)", path, what); \
-  } while (0)
+/* An HDF5 call that returned < 0, checked on every rank together: a write can fail on one rank
+   alone (its own rows, or rank 0's metadata), and a rank that stopped by itself would leave the
+   others waiting in the next collective call */
+#define ClothH5Check(cloth, call, path, what) PetscCall(ClothH5Failed(cloth, (PetscBool)((call) < 0), path, what, "disk full, or not writable?"))
 
+PETSC_INTERN PetscErrorCode ClothH5Failed(Cloth, PetscBool, const char[], const char[], const char[]);
 PETSC_INTERN PetscErrorCode ClothH5WriteAttribute(Cloth, const char[], hid_t, const char[], hid_t, const void *);
 PETSC_INTERN PetscErrorCode ClothH5WriteStringAttribute(Cloth, const char[], hid_t, const char[], const char[]);
 PETSC_INTERN PetscErrorCode ClothH5WriteNatural(Cloth, const char[], hid_t, const char[], Vec);

@@ -40,13 +40,15 @@ static PetscErrorCode WriteRootDataset(Cloth cloth, hid_t group, const char *nam
 {
   hsize_t     dims[2] = {rows, cols};
   hid_t       space   = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), dset;
+  herr_t      err     = 0;
   PetscMPIInt rank;
 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
   dset = H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(dset, "create a dataset");
-  if (!rank && rows) OUTCHECK(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write the mesh");
+  if (!rank && rows) err = H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
+  OUTCHECK(err, "write the mesh");
   H5Dclose(dset);
   H5Sclose(space);
   PetscFunctionReturn(0);
@@ -350,6 +352,7 @@ static PetscErrorCode FlushStats(Cloth cloth)
   struct _ClothOutput *out = cloth->out;
   hsize_t              start = out->stats_written, count = out->nrows, total = start + count;
   hid_t                fspace, mspace;
+  herr_t               err = 0;
   PetscMPIInt          rank;
 
   PetscFunctionBegin;
@@ -360,10 +363,11 @@ static PetscErrorCode FlushStats(Cloth cloth)
     fspace = H5Dget_space(out->stats);
     H5Sselect_hyperslab(fspace, H5S_SELECT_SET, &start, NULL, &count, NULL);
     mspace = H5Screate_simple(1, &count, NULL);
-    OUTCHECK(H5Dwrite(out->stats, out->stats_type, mspace, fspace, H5P_DEFAULT, out->rows), "write /stats");
+    err = H5Dwrite(out->stats, out->stats_type, mspace, fspace, H5P_DEFAULT, out->rows);
     H5Sclose(mspace);
     H5Sclose(fspace);
   }
+  OUTCHECK(err, "write /stats");
   out->stats_written = total;
   out->nrows         = 0;
   PetscFunctionReturn(0);
@@ -448,40 +452,45 @@ static PetscErrorCode AddFrame(struct _ClothOutput *out, PetscInt step, PetscRea
   PetscFunctionReturn(0);
 }
 
+/* Rank 0 writes it (to a temporary name, then renamed); every rank learns whether that worked */
 static PetscErrorCode WriteXDMF(Cloth cloth)
 {
   struct _ClothOutput *out = cloth->out;
   char                 tmp[PETSC_MAX_PATH_LEN + 8], *base;
   FILE                *fp;
   PetscMPIInt          rank;
+  int                  failed = 0; /* 1: cannot create, 2: cannot write, 3: cannot rename */
   PetscInt             np = cloth->np_global, nq = cloth->nfaces_global, fs = cloth->face_size;
   const char          *topology = fs == 4 ? "Quadrilateral" : "Triangle", *faces = fs == 4 ? "quads" : "triangles";
 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
-  if (rank) PetscFunctionReturn(0);
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", out->xmf));
   PetscCall(PetscStrrchr(out->h5, '/', &base)); /* the XDMF file sits beside the HDF5 file */
-  fp = fopen(tmp, "w");
-  PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write the XDMF file %s", tmp);
-  fprintf(fp, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
-  fprintf(fp, "  <Grid Name=\"cloth\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
-  for (PetscInt k = 0; k < out->nframes; k++) {
-    const PetscInt s = out->frame_step[k];
+  fp = rank ? NULL : fopen(tmp, "w");
+  if (!rank && !fp) failed = 1;
+  if (fp) {
+    fprintf(fp, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
+    fprintf(fp, "  <Grid Name=\"cloth\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+    for (PetscInt k = 0; k < out->nframes; k++) {
+      const PetscInt s = out->frame_step[k];
 
-    fprintf(fp, "   <Grid Name=\"step%06d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", (int)s, (double)out->frame_time[k]);
-    fprintf(fp, "    <Topology TopologyType=\"%s\" NumberOfElements=\"%d\">\n", topology, (int)nq);
-    fprintf(fp, "     <DataItem Dimensions=\"%d %d\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/%s</DataItem>\n    </Topology>\n", (int)nq, (int)fs, (int)sizeof(PetscInt), base, faces);
-    fprintf(fp, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n", (int)np, base, (int)s);
-    fprintf(fp, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-    fprintf(fp, "    <Attribute Name=\"implicit\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/implicit</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-    fprintf(fp, "    <Attribute Name=\"rank\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/rank</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-    fprintf(fp, "    <Attribute Name=\"kappa\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/kappa</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-    fprintf(fp, "    <Attribute Name=\"mass\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/mesh/mass</DataItem>\n    </Attribute>\n   </Grid>\n", (int)np, base);
+      fprintf(fp, "   <Grid Name=\"step%06d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", (int)s, (double)out->frame_time[k]);
+      fprintf(fp, "    <Topology TopologyType=\"%s\" NumberOfElements=\"%d\">\n", topology, (int)nq);
+      fprintf(fp, "     <DataItem Dimensions=\"%d %d\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/%s</DataItem>\n    </Topology>\n", (int)nq, (int)fs, (int)sizeof(PetscInt), base, faces);
+      fprintf(fp, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n", (int)np, base, (int)s);
+      fprintf(fp, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+      fprintf(fp, "    <Attribute Name=\"implicit\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/implicit</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+      fprintf(fp, "    <Attribute Name=\"rank\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/rank</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+      fprintf(fp, "    <Attribute Name=\"kappa\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/kappa</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
+      fprintf(fp, "    <Attribute Name=\"mass\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/mesh/mass</DataItem>\n    </Attribute>\n   </Grid>\n", (int)np, base);
+    }
+    fprintf(fp, "  </Grid>\n </Domain>\n</Xdmf>\n");
+    if (fclose(fp)) failed = 2;
+    else if (rename(tmp, out->xmf)) failed = 3;
   }
-  fprintf(fp, "  </Grid>\n </Domain>\n</Xdmf>\n");
-  PetscCheck(!fclose(fp), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot write the XDMF file %s (disk full?)", tmp);
-  PetscCheck(!rename(tmp, out->xmf), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot rename %s to %s", tmp, out->xmf);
+  PetscCallMPI(MPI_Bcast(&failed, 1, MPI_INT, 0, PetscObjectComm((PetscObject)cloth)));
+  PetscCheck(!failed, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE, "Cannot %s the XDMF file %s%s", failed == 1 ? "create" : failed == 2 ? "write" : "rename to its place", tmp, failed == 2 ? " (disk full?)" : "");
   PetscFunctionReturn(0);
 }
 

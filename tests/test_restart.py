@@ -141,7 +141,7 @@ def test_failed_checkpoint_keeps_the_last_good_one(tmp_path):
     proc = run_hycloth(args + ["-hc_steps", 40], 1, tmp_path, check=False)
     assert proc.returncode != 0
     message = " ".join(petsc_error_message(proc.stdout + proc.stderr))
-    assert "-hc_checkpoint ck.h5" in message and "ck.h5.tmp" in message, message
+    assert "-hc_checkpoint ck.h5" in message and "ck.h5.tmp" in message, proc.stdout + proc.stderr
     assert digest(tmp_path / "ck.h5") == good
     # a leftover FILE.tmp of a crash mid-write does not matter either: it is overwritten
     shutil.rmtree(tmp_path / "ck.h5.tmp")
@@ -176,5 +176,5 @@ def test_bad_restart_is_refused_and_touches_nothing(tmp_path, case, ranks):
     assert proc.returncode != 0
     message = " ".join(petsc_error_message(proc.stdout + proc.stderr))
     for part in expected:
-        assert part in message, message
+        assert part in message, proc.stdout + proc.stderr
     assert {p.name: digest(p) for p in tmp_path.iterdir()} == before

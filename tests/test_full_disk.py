@@ -1,0 +1,69 @@
+"""A full disk: output to /dev/full, and output or checkpoints that run out of room part way (a
+file size limit in each rank, `ulimit -f`, stands in for a small disk: the writes fail the same
+way, with EFBIG instead of ENOSPC). Each run must stop with an error naming the file, exit
+non-zero, and never leave a file that says it is complete."""
+import hashlib
+import os
+import subprocess
+
+import h5py
+import pytest
+
+from conftest import HYCLOTH, TIMEOUT, petsc_error_message, run_hycloth
+
+RUN = ["-hc_nx", 16, "-hc_ny", 16, "-hc_steps", 400, "-hc_output_every", 5]
+
+
+def run_limited(args, ranks, cwd, kbytes):
+    """hycloth under mpiexec with every rank's files limited to `kbytes` KiB. SIGXFSZ is ignored,
+    so a write past the limit fails (EFBIG) as one on a full disk does (ENOSPC) rather than
+    killing the rank. Shared memory between ranks is off: its segments would count too."""
+    command = " ".join(["trap '' XFSZ;", f"ulimit -f {kbytes};", "exec", str(HYCLOTH)] + [str(a) for a in args])
+    env = dict(os.environ, OMPI_MCA_btl="self,tcp")
+    return subprocess.run(["mpiexec", "-n", str(ranks), "bash", "-c", command], cwd=cwd, env=env,
+                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=TIMEOUT)
+
+
+def error_text(proc):
+    return " ".join(petsc_error_message(proc.stdout + proc.stderr))
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_output_on_dev_full(tmp_path, ranks):
+    (tmp_path / "out.h5").symlink_to("/dev/full")
+    proc = run_hycloth(RUN + ["-hc_output", "out.h5"], ranks, tmp_path, check=False)
+    assert proc.returncode != 0
+    message = error_text(proc)
+    assert "out.h5" in message and "disk full" in message, proc.stdout + proc.stderr
+    assert not (tmp_path / "out.xmf").exists()  # no companion claiming frames that are not there
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_output_runs_out_of_room_part_way(tmp_path, ranks):
+    """About 100 output steps of 16x16 need some 1.3 MB; the file may grow to 300 KiB."""
+    proc = run_limited(RUN + ["-hc_output", "out.h5"], ranks, tmp_path, 300)
+    assert proc.returncode != 0
+    message = error_text(proc)
+    assert "out.h5" in message and "disk full" in message, proc.stdout + proc.stderr
+    with h5py.File(tmp_path / "out.h5", "r") as f:
+        assert f.attrs["complete"] == 0
+        written = sorted(f["steps"])
+        assert written[0] == "000000" and len(written) < 400 // 5 + 1
+        assert f["steps"][written[0]]["position"].shape == (256, 3)
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_checkpoint_runs_out_of_room(tmp_path, ranks):
+    """A good checkpoint of a 32x32 cloth (about 50 kB) exists; the next run may write 20 KiB
+    files only, so its checkpoint cannot be written: the error says so, and the good checkpoint
+    is untouched."""
+    args = ["-hc_steps", 40, "-hc_output", "none", "-hc_checkpoint", "ck.h5", "-hc_checkpoint_every", 20]
+    run_hycloth(args, ranks, tmp_path)
+    good = hashlib.sha256((tmp_path / "ck.h5").read_bytes()).hexdigest()
+    proc = run_limited(args, ranks, tmp_path, 20)
+    assert proc.returncode != 0
+    message = error_text(proc)
+    assert "ck.h5.tmp" in message and "disk full" in message, proc.stdout + proc.stderr
+    assert hashlib.sha256((tmp_path / "ck.h5").read_bytes()).hexdigest() == good
+    with h5py.File(tmp_path / "ck.h5", "r") as f:
+        assert f.attrs["step"] == 40
