@@ -1,0 +1,270 @@
+"""What accuracy costs in time: every integrator and linear solver of hycloth, on four scenes,
+measured against a converged reference (error) and by the clock (cost). A benchmark, not a test.
+
+Three studies, all on 1 MPI rank, one run at a time:
+  sweep   per scene, a reference (RK4 at a tiny step, its convergence checked by doubling the
+          step) and a sweep of configurations: error, cost, implicit fraction, iterations, stable
+  fig2    the paper's Fig. 2: the pendulum, 100 frames, each method at its largest stable step
+          (found by search), at 10x10 and larger grids
+  orders  error against step on a smooth case: the measured convergence orders
+Writes docs/accuracy.csv (every run), docs/accuracy.md and its plots docs/images/accuracy_*.png.
+"""
+import argparse
+import csv
+import math
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from accuracy_runs import FRAME, REPO, Config, Scene, energy_error, more_repeats, position_error, run, snapshot_build
+import accuracy_report
+
+# Every step the study uses divides the frame interval (0.02 s), largest first
+CANDIDATE_DTS = [2e-2, 1e-2, 5e-3, 4e-3, 2.5e-3, 2e-3, 1e-3, 5e-4, 4e-4, 2.5e-4, 2e-4, 1e-4, 5e-5, 4e-5,
+                 2.5e-5, 2e-5, 1e-5, 5e-6]
+
+
+def sor_sweeps(k, omega):
+    """The paper's fixed work: k Richardson+SOR sweeps, no residual norm computed."""
+    return ["-ksp_norm_type", "none", "-ksp_max_it", k, "-pc_sor_omega", omega]
+
+
+@dataclass
+class Plan:
+    """Which runs a study makes (the default, --quick, --tiny and --large differ only here)."""
+    scenes: list
+    reference_dt: float
+    explicit_dts: list             # ascending: the sweep stops at the first unstable one
+    rk4_dts: list
+    implicit_dts: list
+    cg_rtols: list
+    sor_dt: float                  # the step of the full sweeps x omega grid
+    sweeps: list
+    omegas: list
+    side_dts: list                 # other steps, with fewer sweeps and omegas
+    side_sweeps: list
+    side_omegas: list
+    repeats: int
+    fig2_sizes: list
+    fig2_frames: dict              # grid side -> frames timed
+    order_scene: Scene
+    order_dts: dict                # method -> steps
+    order_reference_dt: float
+    candidate_dts: list = field(default_factory=lambda: list(CANDIDATE_DTS))
+
+
+def scene(name, duration, *overrides):
+    return Scene(name, f"meshes/{name}.yaml", duration, list(overrides))
+
+
+def default_plan(args):
+    sizes = [10, 32, 64, 128]
+    frames = {n: 100 for n in sizes} if args.large else {10: 100, 32: 50, 64: 20, 128: 10}
+    return Plan(
+        scenes=[scene("pendulum", 1.0), scene("drape_32x32", 0.5), scene("flag", 1.0), scene("flag_hem", 1.0)],
+        reference_dt=1.25e-5, explicit_dts=[1e-4, 2.5e-4, 5e-4, 1e-3, 2e-3], rk4_dts=[2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3],
+        implicit_dts=[1e-3, 5e-3, 2e-2], cg_rtols=[1e-2, 1e-4, 1e-6],
+        sor_dt=5e-3, sweeps=[1, 2, 4, 8, 16, 32], omegas=[1.0, 1.3, 1.6, 1.9],
+        side_dts=[1e-3, 2e-2], side_sweeps=[1, 4, 16], side_omegas=[1.0],
+        repeats=args.repeats or 3, fig2_sizes=sizes, fig2_frames=frames,
+        order_scene=Scene("pendulum_smooth", "meshes/pendulum.yaml", 0.5, ["-hc_kc", 400]),
+        order_dts={"explicit": [4e-4, 2e-4, 1e-4, 5e-5], "rk4": [1e-3, 5e-4, 2.5e-4],
+                   "implicit": [2e-3, 1e-3, 5e-4, 2.5e-4], "hybrid": [2e-3, 1e-3, 5e-4, 2.5e-4]},
+        order_reference_dt=1e-5)
+
+
+def quick_plan(args):
+    p = default_plan(args)
+    p.scenes = [scene("pendulum", 1.0), scene("flag_hem", 0.5)]
+    p.explicit_dts, p.rk4_dts = [2.5e-4, 5e-4, 1e-3], [5e-4, 1e-3, 2e-3]
+    p.implicit_dts, p.cg_rtols = [5e-3, 2e-2], [1e-2, 1e-6]
+    p.sweeps, p.omegas = [1, 4, 16], [1.0, 1.6]
+    p.side_dts, p.side_sweeps, p.side_omegas = [2e-2], [4], [1.0]
+    p.repeats = args.repeats or 1
+    p.fig2_sizes, p.fig2_frames = [10, 32], {10: 100, 32: 10}
+    p.order_scene.duration = 0.2
+    p.order_dts = {"explicit": [2e-4, 1e-4, 5e-5], "rk4": [1e-3, 5e-4, 2.5e-4],
+                   "implicit": [1e-3, 5e-4, 2.5e-4], "hybrid": [1e-3, 5e-4, 2.5e-4]}
+    return p
+
+
+def tiny_plan(args):
+    """A few seconds of runs on a 5x5 pendulum: the test suite's check of the machinery."""
+    tiny = Scene("pendulum", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5])
+    return Plan(scenes=[tiny], reference_dt=1e-4, explicit_dts=[2.5e-4, 5e-4], rk4_dts=[1e-3], implicit_dts=[5e-3],
+                cg_rtols=[1e-6], sor_dt=5e-3, sweeps=[2], omegas=[1.0], side_dts=[], side_sweeps=[], side_omegas=[],
+                repeats=1, fig2_sizes=[5], fig2_frames={5: 5},
+                order_scene=Scene("pendulum_smooth", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5, "-hc_kc", 400]),
+                order_dts={"explicit": [2e-4, 1e-4], "rk4": [1e-3, 5e-4], "implicit": [1e-3, 5e-4], "hybrid": [1e-3, 5e-4]},
+                order_reference_dt=5e-5)
+
+
+def sweep_configs(plan):
+    """The configurations of the sweep but explicit and rk4 (those stop at their stability limit)."""
+    configs = []
+    for dt in plan.implicit_dts:
+        configs += [Config("implicit+CG", "implicit", dt, ["-ksp_rtol", r], {"rtol": r}) for r in plan.cg_rtols]
+    for dt, sweeps, omegas in [(plan.sor_dt, plan.sweeps, plan.omegas)] + [(d, plan.side_sweeps, plan.side_omegas) for d in plan.side_dts]:
+        configs += [Config("hybrid+SOR sweeps", "hybrid", dt, sor_sweeps(k, w), {"sweeps": k, "omega": w})
+                    for k in sweeps for w in omegas]
+    for dt in plan.implicit_dts:
+        configs.append(Config("hybrid+SOR rtol", "hybrid", dt, ["-ksp_rtol", 1e-6], {"rtol": 1e-6}))
+        configs.append(Config("hybrid+CG", "hybrid", dt, ["-ksp_type", "cg", "-ksp_rtol", 1e-6], {"rtol": 1e-6}))
+    return configs
+
+
+STARTED = time.time()
+
+
+def row(study, scene_, config, result, reference=None):
+    """One CSV row: the configuration, its error against the reference and its cost."""
+    r = {"study": study, "scene": scene_.name, "method": config.method, "integrator": config.integrator, "dt": config.dt,
+         "sweeps": config.params.get("sweeps", ""), "omega": config.params.get("omega", ""),
+         "rtol": config.params.get("rtol", ""), "label": config.label(), "stable": int(result.ok),
+         "message": result.message, "steps": result.steps, "steps_done": result.steps_done,
+         "particles": result.positions.shape[1] if result.positions.ndim == 3 else "",
+         "position_error": position_error(result, reference) if reference is not None else math.nan,
+         "energy_error": energy_error(result, reference) if reference is not None else math.nan,
+         "repeats": len(result.walls), "wall_seconds": result.wall,
+         "seconds_per_simulated_second": result.per_simulated_second() if result.ok else math.nan,
+         "ms_per_frame": 1e3 * result.per_frame() if result.ok else math.nan,
+         "ms_per_step": 1e3 * result.per_step() if result.ok else math.nan,
+         "implicit_fraction": result.implicit_fraction, "ksp_iterations": result.ksp_iterations,
+         "ksp_failures": result.ksp_failures, "elapsed_minutes": (time.time() - STARTED) / 60}
+    err = r["position_error"]
+    print(f"  {scene_.name:16} {config.label():48} {'ok  ' if result.ok else 'FAIL'} "
+          f"err {err:9.3e}  {r['ms_per_frame']:9.3f} ms/frame  its {result.ksp_iterations:6.1f}"
+          + ("" if result.ok else f"  ({result.message[:70]})"), flush=True)
+    return r
+
+
+def up_to_stability(scene_, method, integrator, dts, work, plan, reference):
+    """An explicit method at growing steps, up to and including the first that blows up."""
+    rows = []
+    for dt in dts:
+        result = run(scene_, Config(method, integrator, dt), work, plan.repeats)
+        rows.append(row("sweep", scene_, Config(method, integrator, dt), result, reference))
+        if not result.ok:
+            break
+    return rows
+
+
+def sweep_study(plan, work):
+    rows = []
+    for sc in plan.scenes:
+        print(f"{sc.name}: reference and its check", flush=True)
+        reference = run(sc, Config("reference", "rk4", plan.reference_dt), work)
+        check = run(sc, Config("reference check", "rk4", 2 * plan.reference_dt), work)
+        if not (reference.ok and check.ok):
+            raise SystemExit(f"{sc.name}: the reference run failed: {reference.message or check.message}")
+        rows.append(row("reference", sc, Config("reference", "rk4", plan.reference_dt), reference, reference))
+        rows.append(row("reference", sc, Config("reference check", "rk4", 2 * plan.reference_dt), check, reference))
+        rows += up_to_stability(sc, "explicit", "explicit", plan.explicit_dts, work, plan, reference)
+        rows += up_to_stability(sc, "rk4", "rk4", plan.rk4_dts, work, plan, reference)
+        for config in sweep_configs(plan):
+            rows.append(row("sweep", sc, config, run(sc, config, work, plan.repeats), reference))
+    return rows
+
+
+FIG2_METHODS = [Config("rk4", "rk4", 0), Config("explicit", "explicit", 0), Config("implicit+CG", "implicit", 0),
+                Config("hybrid+SOR rtol", "hybrid", 0, [], {"rtol": 1e-6}),
+                Config("hybrid+SOR sweeps", "hybrid", 0, sor_sweeps(4, 1.0), {"sweeps": 4, "omega": 1.0})]
+
+
+def largest_stable(sc, method, work, repeats, candidate_dts, n):
+    """The largest candidate step at which `method` runs the whole scene without blowing up:
+    candidates are tried from the largest (one step per frame) down, one run each (a row of
+    study "fig2 search" each). Returns (its timed result, its config, the search's rows)."""
+    tried = []
+    for dt in candidate_dts:
+        config = Config(method.method, method.integrator, dt, method.solver, method.params)
+        result = run(sc, config, work, 1)
+        tried.append(dict(row("fig2 search", sc, config, result), grid=n))
+        if result.ok:  # the search's run is the first timed one
+            return more_repeats(result, sc, config, work, repeats - 1), config, tried
+    raise SystemExit(f"{sc.name}: {method.method} blew up at every candidate step")
+
+
+def fig2_study(plan, work):
+    rows = []
+    for n in plan.fig2_sizes:
+        sc = Scene(f"pendulum_{n}x{n}", "meshes/pendulum.yaml", plan.fig2_frames[n] * FRAME, ["-hc_nx", n, "-hc_ny", n])
+        print(f"Fig. 2 at {n}x{n}, {plan.fig2_frames[n]} frames", flush=True)
+        found = {}
+        for method in FIG2_METHODS:
+            found[method.method] = largest_stable(sc, method, work, plan.repeats, plan.candidate_dts, n)
+            rows += found[method.method][2]
+        # the error of each against RK4 at its own largest stable step, the most accurate run here
+        rk4 = found["rk4"][0]
+        for name, (result, config, tried) in found.items():
+            rows.append(dict(row("fig2", sc, config, result, rk4), grid=n, frames=plan.fig2_frames[n]))
+    return rows
+
+
+def orders_study(plan, work):
+    sc = plan.order_scene
+    print(f"convergence orders on {sc.name}", flush=True)
+    reference = run(sc, Config("reference", "rk4", plan.order_reference_dt), work)
+    solver = {"implicit": ["-ksp_rtol", 1e-12], "hybrid": ["-ksp_type", "cg", "-ksp_rtol", 1e-12]}
+    rows = []
+    for integrator, dts in plan.order_dts.items():
+        for dt in dts:
+            config = Config(integrator, integrator, dt, solver.get(integrator, []))
+            rows.append(row("order", sc, config, run(sc, config, work), reference))
+    return rows
+
+
+def read_csv(path):
+    """The rows of a CSV written by write_csv, numbers as numbers."""
+    def value(text):
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+    with open(path, newline="") as f:
+        return [{k: value(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def write_csv(rows, path):
+    names = []
+    for r in rows:
+        names += [k for k in r if k not in names]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=names)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a short version (two scenes, fewer runs, 1 repeat): under 3 minutes")
+    p.add_argument("--tiny", action="store_true", help="a few seconds on a 5x5 cloth: the test suite's check of the machinery")
+    p.add_argument("--large", action="store_true", help="Fig. 2 at 100 frames at every size (long)")
+    p.add_argument("--repeats", type=int, default=0, help="timed runs per configuration (median; default 3, --quick 1)")
+    p.add_argument("--report-only", action="store_true", help="no runs: the page and plots again from the CSV in --out")
+    p.add_argument("--out", type=Path, default=REPO / "docs", help="where the CSV, the page and its images go (default docs/)")
+    args = p.parse_args(argv)
+    plan = tiny_plan(args) if args.tiny else quick_plan(args) if args.quick else default_plan(args)
+    mode = "--tiny" if args.tiny else "--quick" if args.quick else "--large" if args.large else "default"
+    command = " ".join(["scripts/accuracy"] + (sys.argv[1:] if argv is None else list(argv)))
+    csv_path = args.out / "accuracy.csv"
+    if args.report_only:
+        rows = read_csv(csv_path)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            work = Path(tmp)
+            snapshot_build(work / "bin")
+            rows = sweep_study(plan, work) + fig2_study(plan, work) + orders_study(plan, work)
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_csv(rows, csv_path)
+    accuracy_report.write(args.out, rows, plan, command=command.replace(" --report-only", ""), mode=mode)
+    print(f"wrote {csv_path} ({len(rows)} runs) and {args.out / 'accuracy.md'}; "
+          f"the runs took {max(r['elapsed_minutes'] for r in rows):.1f} minutes")
+
+
+if __name__ == "__main__":
+    main()
