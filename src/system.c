@@ -157,6 +157,28 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* A stretched structural spring that this step's velocity takes past its rest length into
+   compression: its Jacobian is the compressed one, -kc u u^T, not the stretched k's. The force has
+   a kink at the rest length, and the tangent of the side the step starts on (k, ten times softer
+   by default) lets the step compress the spring as if it were soft, then counts its energy with
+   kc: a pin dragged along its row at 10 m/s gained 0.2% of the cloth's energy scale in one step of
+   1 ms that way (tests/test_stability.py). */
+static void CompressionAhead(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, PetscReal h, const ClothSpringMaterial *m, PetscReal Jx[9])
+{
+  const PetscReal d[3] = {xa[0] - xb[0], xa[1] - xb[1], xa[2] - xb[2]};
+  const PetscReal l    = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  PetscReal       u[3], vrel = 0;
+
+  if (l < rest || l == 0 || m->kc <= m->k) return;
+  for (int i = 0; i < 3; i++) {
+    u[i] = d[i] / l;
+    vrel += (va[i] - vb[i]) * u[i];
+  }
+  if (l + h * vrel >= rest) return;
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) Jx[3 * i + j] = -m->kc * u[i] * u[j];
+}
+
 static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
 {
   const PetscInt     nl = cloth->nlocal;
@@ -207,6 +229,7 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
 
     if (!cloth->springs.implicit[s]) continue;
     ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, Jx, Jv);
+    if (cloth->springs.family[s] == CLOTH_STRUCTURAL) CompressionAhead(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], h, ClothSpringMaterialOf(cloth, s), Jx);
     for (PetscInt i = 0; i < 9; i++) off[i] = h * h * Jx[i] + h * Jv[i];
     for (PetscInt c = 0; c < 3; c++) dvel[c] = v[3 * a + c] - v[3 * bb + c];
     /* the same blocks serve both ends: df_b/dx_b = df_a/dx_a, df_b/dx_a = -df_a/dx_a */
