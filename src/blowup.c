@@ -1,7 +1,9 @@
 /* Blow-up detection. After every step the state must be finite and the kinetic energy must stay
    below -hc_blowup_factor (default 10) times the cloth's energy scale: what it holds at the start
    (its kinetic and elastic energy) plus what it could gain by falling its own size,
-   m_total 9.81 L, L the diagonal of its initial bounding box. A run that breaks either stops with
+   m_total 9.81 L, L the diagonal of its initial bounding box, plus, when its pins move at u, the
+   kinetic energy of the whole cloth swinging at 2u behind them, 2 m_total |u|^2 (without it a
+   cloth dragged at 10 m/s was stopped as a blow-up, tests/test_stability.py). A run that breaks either stops with
    the step, the particle with the largest kappa, and the likely cause; the output keeps every
    step before it, marked incomplete. */
 #include "clothimpl.h"
@@ -27,6 +29,8 @@ PetscErrorCode ClothBlowupSetUp(Cloth cloth)
   PetscCall(MPIU_Allreduce(&local[4], hi, 3, MPIU_REAL, MPIU_MAX, comm));
   L                   = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
   cloth->energy_scale = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
+  /* in the pins' frame the cloth starts at -u, so in ours it can move at up to about 2u */
+  if (cloth->npinned_global) cloth->energy_scale += 2 * mass * (PetscSqr(cloth->pin_velocity[0]) + PetscSqr(cloth->pin_velocity[1]) + PetscSqr(cloth->pin_velocity[2]));
   PetscFunctionReturn(0);
 }
 
