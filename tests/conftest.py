@@ -46,11 +46,16 @@ def petsc_error_message(text):
     """The message lines of PETSc's error report(s) in `text`, without the "[r]PETSC ERROR: "
     prefixes: the lines between the "Error Message" banner and the "See https://petsc.org" line,
     less PETSc's list of unused options (which repeats options and values from the command line
-    and so would let any failure pass for the one under test)."""
+    and so would let any failure pass for the one under test). A line may start with the end of
+    the progress line (rank 0's stdout is a terminal under mpiexec, and that line has no newline
+    of its own), so the prefix is looked for anywhere in it."""
     lines, inside = [], False
     for line in text.splitlines():
-        m = re.match(r"\[\d+\]PETSC ERROR: ?(.*)", line)
+        m = re.search(r"\[\d+\]PETSC ERROR: ?(.*)", line)
         if not m:
+            # Open MPI's MPI_ABORT notice, printed as another rank aborts, can come between the
+            # prefix and the rest of the banner line
+            inside = inside or bool(re.match(r"-+ Error Message -+", line))
             continue
         body = m.group(1)
         if "Error Message" in body and body.startswith("-"):
