@@ -68,6 +68,9 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->material[CLOTH_BENDING]    = (ClothSpringMaterial){0.5, 0.5, 0.005};
   c->output_every    = 20;
   c->restart_step    = -1;
+  /* a terminal, but not under mpiexec: Open MPI gives every rank a pseudo-terminal as stdout,
+     even when the job's output goes to a file, and the line would fill batch logs */
+  c->progress = (PetscBool)(isatty(STDOUT_FILENO) && !getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMI_RANK"));
   c->ksp_fail_error  = PETSC_TRUE;
   c->explicit_guess  = PETSC_TRUE;
   c->aij_fill        = PETSC_TRUE;
@@ -156,6 +159,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
+  PetscCall(PetscOptionsBool("-hc_progress", "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)", "", cloth->progress, &cloth->progress, NULL));
   PetscCall(PetscOptionsReal("-hc_blowup_factor", "Stop when the kinetic energy exceeds this many times the cloth's energy scale (docs/options.md)", "", cloth->blowup_factor, &cloth->blowup_factor, NULL));
   PetscCall(PetscOptionsBool("-hc_test_jacobian", "Check the effects' Jacobian blocks against finite differences at set-up", "", cloth->test_jacobian, &cloth->test_jacobian, NULL));
   PetscCall(PetscOptionsBool("-hc_aij_fill", "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", "", cloth->aij_fill, &cloth->aij_fill, NULL));
@@ -338,7 +342,7 @@ static PetscErrorCode RunSteps(Cloth cloth)
 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
-  tty = (PetscBool)(!rank && isatty(STDOUT_FILENO) && !cloth->monitor);
+  tty = (PetscBool)(!rank && cloth->progress && !cloth->monitor);
   PetscCall(PetscTime(&start));
   for (PetscInt first = cloth->step, k = first; k < cloth->steps; k++) {
     if (k == first) PetscCall(PetscLogStagePush(CLOTH_StageFirst));

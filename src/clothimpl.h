@@ -89,6 +89,7 @@ struct _p_Cloth {
   char                restart[PETSC_MAX_PATH_LEN]; /* -hc_restart: empty for a fresh start */
   PetscInt            restart_step;                /* the step it resumed from, -1 for none */
   PetscBool           monitor, view, test_jacobian;
+  PetscBool           progress; /* the progress line on rank 0's stdout */
   ClothPartitioner    partitioner;
   PetscBool           ksp_fail_error;
   PetscBool           explicit_guess; /* dv0 = h M^-1 f, as in the paper */
