@@ -4,10 +4,10 @@ import math
 from collections import defaultdict
 
 from accuracy_plots import plot_fig2, plot_omega, plot_orders, plot_pareto
-from accuracy_runs import FRAME, slope
+from accuracy_runs import BLOWUP_FACTOR, FRAME, slope
 from accuracy_tables import (best_choice_table, by, e, fig2_table, good, method_summary, omega_table, pareto, pct,
                              reference_table, run_table)
-from accuracy_verdicts import verdicts
+from accuracy_verdicts import reading, verdicts
 
 
 def references_of(rows):
@@ -37,6 +37,12 @@ def slopes_of(orders):
         usable = [(r["dt"], r["position_error"]) for r in by(orders, method=m) if good(r) and r["position_error"] > 0]
         slopes[m] = slope(*zip(*usable)) if len(usable) >= 2 else math.nan
     return slopes
+
+
+def reference_peaks(rows):
+    peaks = [r.get("kinetic_peak", math.nan) for r in rows if r["study"] == "reference" and r["method"] == "reference"]
+    peaks = [p for p in peaks if isinstance(p, float) and math.isfinite(p)]
+    return f"{min(peaks):.2f} to {max(peaks):.2f}" if peaks else "-"
 
 
 def reference_verdict(sweep, references, scenes):
@@ -75,6 +81,9 @@ Made by `{command}` ({mode} set, {minutes:.1f} minutes, {len(rows)} runs) on thi
 other work while it ran): do not edit by hand. Every number and figure here comes from
 `docs/accuracy.csv`, one row per run.
 
+**In short.** {reading(sweep, fig2, scenes, sizes)} The verdicts at the end answer the
+issue's questions, each with its numbers.
+
 ## How it is measured
 
 - **Runs**: every run is 1 MPI rank, one at a time (sequential), `build/hycloth` with the scene
@@ -90,8 +99,15 @@ other work while it ran): do not edit by hand. Every number and figure here come
   median of {plan.repeats} run(s) of the same configuration; then per simulated second, per frame and
   per step. **Implicit** is the mean share of free particles in the implicit system, **KSP its**
   the mean iterations per step. **Stable**: the run finished every step; a run stopped by
-  hycloth's blow-up check (`-hc_blowup_factor`, default 10) counts as unstable and is kept in the CSV.
-  Non-converged solves go on (`-hc_ksp_fail warn`); the CSV counts them (`ksp_failures`).
+  hycloth's blow-up check counts as unstable and is kept in the CSV. The check runs with
+  `-hc_blowup_factor {BLOWUP_FACTOR:g}`: a kinetic energy above {BLOWUP_FACTOR:g} x m_total g size stops the run. The
+  references' kinetic energy peaks at {reference_peaks(rows)} of that scale (the CSV's
+  `kinetic_peak`); the default factor, 10, lets explicit runs near their limit whose energy has
+  grown several-fold pass as stable. Non-converged solves go on (`-hc_ksp_fail warn`); the CSV
+  counts them (`ksp_failures`).
+- **The flags blow in a steady wind** (`-hc_wind_gust_amplitude 0`): RK4's four stages all take
+  the wind at the time of the step's start (`src/rk4.c` does not advance the time for its stages),
+  so with gusts even the reference integrates the wind only to first order.
 - **Configurations** (per scene): `explicit` (symplectic Euler) and `rk4` at steps
   {', '.join(f'{d:g}' for d in plan.explicit_dts)} and {', '.join(f'{d:g}' for d in plan.rk4_dts)} s, up to the first
   that blows up; `implicit` + CG (Jacobi) at `-ksp_rtol` {', '.join(f'{r:g}' for r in plan.cg_rtols)} and steps
@@ -158,8 +174,9 @@ falls as 1/n^2 and the explicit methods' stable step shrinks). Frames timed: {',
 candidate steps {', '.join(f'{d:g}' for d in plan.candidate_dts)} s (each divides
 the frame interval) are tried from the largest down, each over the whole run, and the first that
 finishes without blowing up is taken (the search column lists what was tried). Time per frame and per step are the
-median of {plan.repeats} timed run(s) at that step. The error column is against RK4 at its own largest
-stable step (the most accurate run of the set), the same measure as above.
+median of {plan.repeats} timed run(s) at that step (the search's own run is the first). The error column
+is the same measure as above against RK4 at half its own largest stable step (RK4's row: its own
+error at its largest stable step, against that).
 
 ![Fig. 2](images/accuracy_fig2.png)
 """)
@@ -170,8 +187,10 @@ stable step (the most accurate run of the set), the same measure as above.
     for m, s in slopes.items():
         rs = sorted(by(orders, method=m), key=lambda r: -r["dt"])
         implicit = [r["implicit_fraction"] for r in rs]
+        local = [slope([a["dt"], b["dt"]], [a["position_error"], b["position_error"]]) for a, b in zip(rs, rs[1:])]
         order_rows.append(f"| {m} | " + ", ".join(f"{r['dt']:g}: {e(r['position_error'])}" for r in rs)
-                          + f" | {pct(min(implicit))} to {pct(max(implicit))} | {s:.2f} |")
+                          + f" | {pct(min(implicit))} to {pct(max(implicit))} | " + ", ".join(f"{x:.2f}" for x in local)
+                          + f" | {s:.2f} |")
     sc = plan.order_scene
     text.append(f"""## Convergence orders
 
@@ -179,13 +198,13 @@ A smooth case: the pendulum with its compression stiffness set equal to the stre
 (`-hc_kc 400`), so the spring force has no kink at the rest length, {sc.duration:g} s, against
 RK4 at {plan.order_reference_dt:g} s. Implicit solves to rtol 1e-12 (CG; for the hybrid CG with the SOR
 preconditioner), so the solver's error stays below the step's. Slope: the least-squares slope of
-log(error) against log(dt).
+log(error) against log(dt); local slopes: between neighbouring steps, largest first.
 
-| method | dt (s): error | implicit particles | slope |
-|---|---|---|---|
+| method | dt (s): error | implicit particles | local slopes | slope |
+|---|---|---|---|---|
 {chr(10).join(order_rows)}
 
 ![orders](images/accuracy_orders.png)
 """)
-    text.append(verdicts(sweep, fig2, slopes, scenes, sizes, plan))
+    text.append(verdicts(sweep, fig2, orders, slopes, scenes, sizes, plan))
     (out / "accuracy.md").write_text("\n".join(text))

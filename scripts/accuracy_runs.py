@@ -21,6 +21,10 @@ REPO = Path(__file__).resolve().parent.parent
 HYCLOTH = REPO / "build" / "hycloth"
 FRAME = 0.02  # seconds between output frames: 50 frames per second
 GRAVITY = 9.81
+# A run whose kinetic energy passes this times the cloth's energy scale stops as blown up. The
+# default, 10, let explicit runs at 64x64 whose energy had grown from 0 to 5 times the scale pass as
+# stable; the true motion of every scene here stays below half the scale (the CSV's kinetic_peak)
+BLOWUP_FACTOR = 1
 RUN_TIMEOUT = 900  # seconds; a run that takes longer counts as failed rather than stalling the study
 
 BUILD_LOCK = "/tmp/hycloth-build.lock"  # held by whoever rebuilds build/ (flock ... ninja)
@@ -95,6 +99,7 @@ class Run:
     ksp_failures: int              # steps whose solve did not converge (-hc_ksp_fail warn)
     size: float                    # diagonal of the rest shape's bounding box (m)
     energy_scale: float            # total mass x g x size (J)
+    kinetic_peak: float = math.nan  # largest kinetic energy of the steps over energy_scale
 
     @property
     def wall(self):
@@ -145,7 +150,8 @@ def launch(scene, config, output, frames=True):
     steps = steps_per(scene.duration, config.dt)
     args = [str(executable), *scene.args(), "-hc_integrator", config.integrator, "-hc_dt", repr(config.dt),
             "-hc_steps", str(steps), "-hc_output_every", str(steps_per(FRAME, config.dt) if frames else steps),
-            "-hc_output", str(output), "-hc_ksp_fail", "warn", *[str(a) for a in config.solver]]
+            "-hc_output", str(output), "-hc_ksp_fail", "warn", "-hc_blowup_factor", str(BLOWUP_FACTOR),
+            *[str(a) for a in config.solver]]
     try:
         proc = subprocess.run(args, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=RUN_TIMEOUT)
     except subprocess.TimeoutExpired:
@@ -170,7 +176,8 @@ def read(path, ok, message, steps, dt):
                    implicit_fraction=float(stats["implicit_particles"].mean() / free) if len(stats) else math.nan,
                    ksp_iterations=float(stats["ksp_iterations"].mean()) if len(stats) else math.nan,
                    ksp_failures=int((stats["ksp_reason"] < 0).sum()) if len(stats) else 0,
-                   size=size, energy_scale=float(mesh.mass.sum() * GRAVITY * size))
+                   size=size, energy_scale=float(mesh.mass.sum() * GRAVITY * size),
+                   kinetic_peak=float(stats["kinetic_energy"].max() / (mesh.mass.sum() * GRAVITY * size)) if len(stats) else math.nan)
 
 
 def run(scene, config, work, repeats=1):

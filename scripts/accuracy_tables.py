@@ -130,14 +130,16 @@ def omega_table(sweep, sc, plan):
 
 
 def fig2_table(fig2, searches, n):
-    lines = ["| method | largest stable dt (s) | steps per frame | search (dt: stable?) | ms per frame | ms per step | implicit | KSP its | error vs RK4 |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| method | largest stable dt (s) | steps per frame | search: larger candidates | ms per frame | ms per step | implicit | KSP its | unconverged solves | error |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(by(fig2, grid=n), key=lambda r: METHOD_ORDER.index(r["method"])):
-        tried = ", ".join(f"{d:g} {'yes' if ok else 'no'}" for d, ok in searches[(n, r["method"])])
+        failed = [d for d, ok in searches[(n, r["method"])] if not ok]
+        tried = (f"{len(failed)} larger blew up ({failed[0]:g} to {failed[-1]:g})" if len(failed) > 1 else
+                 f"{failed[0]:g} blew up" if failed else "the largest candidate")
         name = r["method"] + (f" ({knobs(r)})" if knobs(r) != "-" else "")
-        err = "(itself)" if r["method"] == "rk4" else e(r["position_error"])
+        err = e(r["position_error"])
         lines.append(f"| {name} | {r['dt']:g} | {round(FRAME / r['dt'])} | {tried} | {g(r['ms_per_frame'])} | {g(r['ms_per_step'])} | "
-                     f"{pct(r['implicit_fraction'])} | {g(r['ksp_iterations'])} | {err} |")
+                     f"{pct(r['implicit_fraction'])} | {g(r['ksp_iterations'])} | {r['ksp_failures']} of {r['steps']} | {err} |")
     return "\n".join(lines)
 
 

@@ -33,23 +33,37 @@ def median(xs):
 
 
 def omega_verdict(sweep, scenes, plan):
+    """Per number of sweeps: which omega gave the smallest error in each scene, how much better
+    than omega 1 it was, and how many larger omegas blew up."""
     cells = omega_cells(sweep, scenes, plan)
-    lo, hi = plan.omegas[0], plan.omegas[-1]
+    lo = plan.omegas[0]
     total = larger = 0
-    parts = []
+    parts, larger_from = [], None
     for k, per_scene in sorted(cells.items()):
         best = {sc: min(errs, key=errs.get) for sc, errs in per_scene.items()}
-        ratio = median([errs[hi] / errs[lo] for errs in per_scene.values() if hi in errs and finite(errs.get(lo, math.nan))])
-        blown = sum(1 for errs in per_scene.values() for w in errs if errs[w] == math.inf)
+        gain = median([errs[best[sc]] / errs[lo] for sc, errs in per_scene.items() if finite(errs.get(lo, math.nan))])
+        blown = sorted({w for errs in per_scene.values() for w in errs if errs[w] == math.inf})
+        wins = sum(1 for w in best.values() if w > lo)
         total += len(best)
-        larger += sum(1 for w in best.values() if w > lo)
+        larger += wins
+        if wins > len(best) / 2:
+            larger_from = larger_from or k
+        else:
+            larger_from = None
         parts.append(f"{k} sweep{'s' if k > 1 else ''}: best omega " + ", ".join(f"{sc} {w:g}" for sc, w in best.items())
-                     + f"; error at omega {hi:g} / at {lo:g}: median {g(ratio)}" + (f"; {blown} run(s) blew up" if blown else ""))
+                     + f" (best error / error at omega {lo:g}: median {g(gain)})"
+                     + (f", blew up at omega {', '.join(f'{w:g}' for w in blown)} in some scene" if blown else ""))
     if not total:
         return None
-    answer = "Yes" if larger > 0.75 * total else "Partly" if larger > 0.25 * total else "No"
-    return (f"**Does a larger omega give more accuracy per sweep?** {answer}: in {larger} of {total} (scene, sweeps) cells at "
-            f"{plan.sor_dt:g} s the smallest error came at an omega above {lo:g}. By sweeps: " + "; ".join(parts) + ".")
+    if larger_from == min(cells):
+        answer = "Yes"
+    elif larger_from:
+        answer = f"Yes from {larger_from} sweeps up; with fewer, omega {lo:g} is best"
+    else:
+        answer = "No"
+    return (f"**Does a larger omega give more accuracy per sweep?** {answer} (in {larger} of {total} (scene, sweeps) cells at "
+            f"{plan.sor_dt:g} s the smallest error came at an omega above {lo:g}; a sweep costs the same whatever omega). By sweeps: "
+            + "; ".join(parts) + ".")
 
 
 def fig2_times(fig2, n):
@@ -104,14 +118,15 @@ def accuracy_at_limit_verdict(fig2, sizes):
     parts = []
     for n in sizes:
         t = fig2_times(fig2, n)
-        cells = [f"{m} {e(t[m]['position_error'])}" for m in METHOD_ORDER if m in t and m != "rk4"]
+        cells = [f"{m} {e(t[m]['position_error'])}" for m in METHOD_ORDER if m in t]
         if cells:
             parts.append(f"{n}x{n}: " + ", ".join(cells))
     if not parts:
         return None
     worst = max((r["position_error"] for r in fig2 if r["method"].startswith("hybrid") and finite(r["position_error"])), default=math.nan)
-    return ("**At those steps, is accuracy kept?** The error of each method at its Fig. 2 step, against RK4 at its own "
-            "largest stable step (RMS position error over the cloth's size): " + "; ".join(parts)
+    return ("**At those steps, is accuracy kept?** (The paper concludes that its method is faster \"without sacrificing "
+            "accuracy\".) The error of each method at its Fig. 2 step, against RK4 at half its own largest stable step "
+            "(RMS position error over the cloth's size): " + "; ".join(parts)
             + f". The largest stable step is a stability limit, not an accuracy target: the hybrid's largest error there is "
             f"{e(worst)}" + (", a visibly different motion" if worst > 0.05 else "") + ".")
 
@@ -163,34 +178,61 @@ def best_method_verdict(sweep, scenes):
             + (f". Never the cheapest at any bound: {', '.join(never)}" if never else "") + ".")
 
 
-def orders_verdict(slopes, sweep, scenes):
-    parts = []
-    for m, s in slopes.items():
-        theory = THEORY.get(m)
-        parts.append(f"{m} {s:.2f} (theory {theory})")
-    off = [m for m, s in slopes.items() if m in THEORY and abs(s - THEORY[m]) > 0.25 * THEORY[m]]
-    scene_rk4 = []
-    for sc in scenes:
-        rows = [r for r in by(sweep, scene=sc, method="rk4") if good(r) and r["position_error"] > 0]
-        if len(rows) >= 2:
-            scene_rk4.append(f"{sc} {slope([r['dt'] for r in rows], [r['position_error'] for r in rows]):.2f}")
+def orders_verdict(slopes, orders):
+    parts = [f"{m} {s:.2f} (theory {THEORY.get(m)})" for m, s in slopes.items()]
     text = "**Convergence orders** on the smooth case: " + ", ".join(parts) + "."
-    text += (" Each is within a quarter of its theoretical order." if not off else
-             f" Off by more than a quarter: {', '.join(off)}.")
-    if scene_rk4:
-        text += (" In the study's scenes, whose structural springs switch from k_s to the ten times stiffer k_c at the rest "
-                 "length (a kink in the force, so its derivative jumps), RK4's slope over its stable sweep steps is "
-                 + ", ".join(scene_rk4) + ": a method of order 4 needs a smooth right-hand side, and each time a spring "
-                 "crosses its rest length inside a step the step's error is of lower order.")
+    off = [m for m, s in slopes.items() if m in THEORY and abs(s - THEORY[m]) > 0.25 * THEORY[m]]
+    if not off:
+        return text + " Each is within a quarter of its theoretical order."
+    for m in off:
+        rs = sorted((r for r in by(orders, method=m) if good(r)), key=lambda r: -r["dt"])
+        local = [slope([a["dt"], b["dt"]], [a["position_error"], b["position_error"]]) for a, b in zip(rs, rs[1:])]
+        approaching = len(local) >= 2 and abs(local[-1] - THEORY[m]) < abs(local[0] - THEORY[m])
+        text += (f" {m} is off: its local slope goes {', '.join(f'{x:.2f}' for x in local)} as the step falls from "
+                 f"{rs[0]['dt']:g} to {rs[-1]['dt']:g} s"
+                 + (", towards its order: these steps are not yet in the asymptotic range. Backward Euler damps the "
+                    "cloth's fast spring modes (h omega > 1 at these steps) instead of following them, an error that does not "
+                    "shrink in proportion to h until h omega << 1" if approaching else ", and does not approach its order here") + ".")
     return text
 
 
-def verdicts(sweep, fig2, slopes, scenes, sizes, plan):
+def verdicts(sweep, fig2, orders, slopes, scenes, sizes, plan):
     lines = ["## Verdicts", ""]
     per_frame, ratios = per_frame_verdict(fig2, sizes)
     for text in (omega_verdict(sweep, scenes, plan), per_frame, growth_verdict(ratios, sizes),
                  accuracy_at_limit_verdict(fig2, sizes), per_step_verdict(fig2, sizes),
-                 equal_accuracy_verdict(sweep, scenes), best_method_verdict(sweep, scenes), orders_verdict(slopes, sweep, scenes)):
+                 equal_accuracy_verdict(sweep, scenes), best_method_verdict(sweep, scenes), orders_verdict(slopes, orders)):
         if text:
             lines.append(f"- {text}")
     return "\n".join(lines) + "\n"
+
+
+def reading(sweep, fig2, scenes, sizes):
+    """The page's opening paragraph: what the tables say, in a few sentences, from the numbers."""
+    said = []
+    loose, tight = TOLERANCES_READ
+    for tol in (loose, tight):
+        winners = {sc: best_choice(by(sweep, scene=sc)).get(tol) for sc in scenes}
+        said.append(f"The cheapest run with an error of at most {tol:g} (of the cloth's size) is "
+                    + "; ".join(f"{w['method']} at {w['dt']:g} s for {sc} ({g(w['seconds_per_simulated_second'], 2)} s per simulated s)"
+                                if w else f"none for {sc}" for sc, w in winners.items()) + ".")
+    rows = [(n, fig2_times(fig2, n)) for n in sizes]
+    fast = [(n, t["rk4"]["ms_per_frame"] / t["hybrid+SOR sweeps"]["ms_per_frame"], t["hybrid+SOR sweeps"]["position_error"])
+            for n, t in rows if "rk4" in t and "hybrid+SOR sweeps" in t]
+    solved = [(n, t["rk4"]["ms_per_frame"] / t["hybrid+SOR rtol"]["ms_per_frame"]) for n, t in rows if "rk4" in t and "hybrid+SOR rtol" in t]
+    if fast:
+        said.append("In the paper's comparison (each method at its largest stable step) the hybrid with 4 SOR sweeps per "
+                    f"step is {g(min(r for _, r, _ in fast), 2)} to {g(max(r for _, r, _ in fast), 2)} times faster per frame than RK4, "
+                    f"but its error there is {e(min(x for *_, x in fast))} to {e(max(x for *_, x in fast))} of the cloth's size; "
+                    "with its solve taken to rtol 1e-6 the hybrid is "
+                    + (f"{g(min(r for _, r in solved), 2)} to {g(max(r for _, r in solved), 2)} times RK4's speed" if solved else "not timed")
+                    + " (above 1: faster).")
+    eq = equal_accuracy(sweep, scenes)
+    none = [sc for sc, (x, h) in eq.items() if h is None]
+    if eq:
+        said.append(f"No hybrid run is as accurate as symplectic Euler at its own largest stable step in {len(none)} of {len(eq)} scenes"
+                    + (f" ({', '.join(none)})" if none else "") + ".")
+    return " ".join(said)
+
+
+TOLERANCES_READ = (1e-1, 1e-3)
