@@ -309,10 +309,10 @@ FINDINGS = [
     "zero. An OBJ file with coincident vertices is rejected even at `-hc_mesh_merge_tolerance 0` (as "
     "docs/meshes.md says), so a spring of rest length 0 can come only from the C API (`ClothSetSprings`).",
     "8. **A flaky error parser (fixed).** Under mpiexec rank 0's stdout is a terminal, so the progress line "
-    "(`src/cloth.c`, no newline of its own) is printed, and a PETSc error that followed it began on the same "
+    "(`src/cloth.c`, no newline of its own) was printed, and a PETSc error that followed it began on the same "
     "line: `tests/conftest.py`'s `petsc_error_message` then missed the whole message and "
     "`test_explicit_blowup_names_the_particle_and_a_safe_step[2]` failed about one run in two. It now finds "
-    "the prefix anywhere in a line; the progress line itself could end with a newline before an error.",
+    "the prefix anywhere in a line; the progress line is also off under mpiexec by default now (`-hc_progress`).",
 ]
 
 
