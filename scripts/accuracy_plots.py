@@ -78,15 +78,17 @@ def plot_omega(sweep, scenes, plan, path):
 
 
 def plot_fig2(fig2, path):
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     methods = [m for m in METHOD_ORDER if by(fig2, method=m)]
-    for key, ax, label in (("ms_per_frame", axes[0], "ms per frame"), ("ms_per_step", axes[1], "ms per step")):
+    for key, ax, label in (("ms_per_frame", axes[0], "ms per frame"), ("ms_per_step", axes[1], "ms per step"),
+                           ("position_error", axes[2], "error (against RK4 at half its step)")):
         for m in methods:
             rows = sorted(by(fig2, method=m), key=lambda r: r["grid"])
             ax.plot([r["grid"] ** 2 for r in rows], [r[key] for r in rows], marker=MARKERS[m], label=m)
         log_axes(ax)
         ax.set_xlabel("particles (pendulum, n x n)")
-        ax.set_ylabel(label + " (each at its largest stable step)")
+        ax.set_ylabel(label)
+        ax.set_title("each method at its largest stable step", fontsize=9)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

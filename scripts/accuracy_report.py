@@ -61,6 +61,9 @@ def reference_verdict(sweep, references, scenes):
 def write(out, rows, plan, command, mode):
     references, searches = references_of(rows), searches_of(rows)
     minutes = max(r["elapsed_minutes"] for r in rows)
+    large = [r for r in rows if r.get("grid") == 128]
+    large_minutes = (max(r["elapsed_minutes"] for r in large) - max(r["elapsed_minutes"] for r in rows if r.get("grid") == 64)
+                     if large and any(r.get("grid") == 64 for r in rows) else 0)
     images = out / "images"
     images.mkdir(parents=True, exist_ok=True)
     sweep = [r for r in rows if r["study"] == "sweep"]
@@ -77,8 +80,8 @@ def write(out, rows, plan, command, mode):
     durations = ", ".join(f"{s.name} {s.duration:g} s ({round(s.duration / FRAME)} frames)" for s in plan.scenes)
     text = [f"""# What accuracy costs in time
 
-Made by `{command}` ({mode} set, {minutes:.1f} minutes, {len(rows)} runs) on this machine (2 cores, shared with
-other work while it ran): do not edit by hand. Every number and figure here comes from
+Made by `{command}` ({mode} set, {minutes:.1f} minutes, {len(rows)} runs{f"; the 128x128 part, which only `--large` runs, took {large_minutes:.1f} of them" if large else ""})
+on this machine (2 cores, shared with other work while it ran): do not edit by hand. Every number and figure here comes from
 `docs/accuracy.csv`, one row per run.
 
 **In short.** {reading(sweep, fig2, scenes, sizes)} The verdicts at the end answer the
@@ -173,10 +176,12 @@ falls as 1/n^2 and the explicit methods' stable step shrinks). Frames timed: {',
 ({FRAME:g} s each). Each method runs at its **largest stable step**, found by search: the
 candidate steps {', '.join(f'{d:g}' for d in plan.candidate_dts)} s (each divides
 the frame interval) are tried from the largest down, each over the whole run, and the first that
-finishes without blowing up is taken (the search column lists what was tried). Time per frame and per step are the
+finishes without blowing up is taken (the search column says how many larger ones blew up). Time per frame and per step are the
 median of {plan.repeats} timed run(s) at that step (the search's own run is the first). The error column
 is the same measure as above against RK4 at half its own largest stable step (RK4's row: its own
-error at its largest stable step, against that).
+error at its largest stable step, against that). The larger grids are timed over fewer frames, so
+their errors, over a shorter motion, are not comparable with the smaller grids'; their stability
+search covers those frames only.
 
 ![Fig. 2](images/accuracy_fig2.png)
 """)

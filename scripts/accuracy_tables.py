@@ -43,7 +43,7 @@ def pct(x):
 def knobs(r):
     parts = []
     if r["sweeps"] != "":
-        parts.append(f"{r['sweeps']} sweeps, omega {r['omega']:g}")
+        parts.append(f"{r['sweeps']} sweep{'' if r['sweeps'] == 1 else 's'}, omega {r['omega']:g}")
     if r["rtol"] != "":
         parts.append(f"rtol {r['rtol']:g}")
     return ", ".join(parts) or "-"
@@ -88,7 +88,7 @@ def method_summary(rows):
         accurate = min(ok, key=lambda r: r["position_error"]) if ok else None
         unstable = sorted({r["dt"] for r in mine if not r["stable"]})
         limit = max((r["dt"] for r in ok), default=math.nan)
-        lines.append(f"| {m} | {len(mine)} ({len(ok)}) | {g(limit)}" + (f" (unstable at {', '.join(f'{d:g}' for d in unstable)})" if unstable else "")
+        lines.append(f"| {m} | {len(mine)} ({len(ok)}) | {g(limit)}" + (f" (some run blew up at {', '.join(f'{d:g}' for d in unstable)})" if unstable else "")
                      + (f" | {g(cheap['seconds_per_simulated_second'])}, {e(cheap['position_error'])} ({cheap['dt']:g} s, {knobs(cheap)})"
                         f" | {e(accurate['position_error'])}, {g(accurate['seconds_per_simulated_second'])} ({accurate['dt']:g} s, {knobs(accurate)}) |"
                         if ok else " | - | - |"))

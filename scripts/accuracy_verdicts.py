@@ -4,7 +4,7 @@ import math
 from collections import defaultdict
 
 from accuracy_runs import slope
-from accuracy_tables import METHOD_ORDER, best_choice, by, e, equal_accuracy, finite, g, good, knobs
+from accuracy_tables import METHOD_ORDER, best_choice, by, e, equal_accuracy, finite, g, good, knobs, pct
 
 THEORY = {"explicit": 1, "implicit": 1, "hybrid": 1, "rk4": 4}
 
@@ -146,9 +146,14 @@ def per_step_verdict(fig2, sizes):
             growth.append(f"{m} {slope([r['grid'] ** 2 for r in rows], [r['ms_per_step'] for r in rows]):.2f}")
     if not parts:
         return None
-    return ("**Is an explicit step cheaper, and how does a step's cost grow?** Time per step at each method's Fig. 2 step: "
+    cheaper = [fig2_times(fig2, n)["hybrid+SOR sweeps"]["ms_per_step"] / fig2_times(fig2, n)["rk4"]["ms_per_step"]
+               for n in sizes if {"rk4", "hybrid+SOR sweeps"} <= set(fig2_times(fig2, n))]
+    answer = (f"Yes: an RK4 step costs {g(1 / max(cheaper), 2)} to {g(1 / min(cheaper), 2)} of a 4-sweep hybrid step"
+              if cheaper and min(cheaper) > 1 else "Not always")
+    return (f"**Is an explicit step cheaper, and how does a step's cost grow?** {answer}. Time per step at each method's Fig. 2 step: "
             + "; ".join(parts) + ". Slope of log(ms per step) against log(particles), 1 being linear: " + ", ".join(growth)
-            + " (the implicit methods' step is at 0.02 s at every size here, where their iterations grow with the size).")
+            + " (the implicit methods' step is at 0.02 s at every size here; to rtol 1e-6 their iterations grow with the size, "
+            "and SOR's are capped at 2000, which holds its slope down).")
 
 
 def equal_accuracy_verdict(sweep, scenes):
@@ -182,26 +187,58 @@ def orders_verdict(slopes, orders):
     parts = [f"{m} {s:.2f} (theory {THEORY.get(m)})" for m, s in slopes.items()]
     text = "**Convergence orders** on the smooth case: " + ", ".join(parts) + "."
     off = [m for m, s in slopes.items() if m in THEORY and abs(s - THEORY[m]) > 0.25 * THEORY[m]]
-    if not off:
-        return text + " Each is within a quarter of its theoretical order."
-    for m in off:
+    text += f" Off by more than a quarter of its order: {', '.join(off)}." if off else " Each is within a quarter of its order."
+    for m in slopes:
         rs = sorted((r for r in by(orders, method=m) if good(r)), key=lambda r: -r["dt"])
         local = [slope([a["dt"], b["dt"]], [a["position_error"], b["position_error"]]) for a, b in zip(rs, rs[1:])]
-        approaching = len(local) >= 2 and abs(local[-1] - THEORY[m]) < abs(local[0] - THEORY[m])
-        text += (f" {m} is off: its local slope goes {', '.join(f'{x:.2f}' for x in local)} as the step falls from "
+        if m not in THEORY or len(local) < 2 or abs(local[0] - THEORY[m]) <= 0.15 * THEORY[m]:
+            continue
+        approaching = abs(local[-1] - THEORY[m]) < abs(local[0] - THEORY[m])
+        text += (f" {m}'s local slope goes {', '.join(f'{x:.2f}' for x in local)} as the step falls from "
                  f"{rs[0]['dt']:g} to {rs[-1]['dt']:g} s"
-                 + (", towards its order: these steps are not yet in the asymptotic range. Backward Euler damps the "
-                    "cloth's fast spring modes (h omega > 1 at these steps) instead of following them, an error that does not "
-                    "shrink in proportion to h until h omega << 1" if approaching else ", and does not approach its order here") + ".")
+                 + (": towards its order, so the larger steps are not yet in the asymptotic range"
+                    + (" (backward Euler damps the cloth's fast spring modes instead of following them while the step is not "
+                       "small against their period, an error that shrinks in proportion to h only once it is)" if m == "implicit" else
+                       f" (its implicit share goes {', '.join(pct(r['implicit_fraction']) for r in rs)}: it changes method along the way)"
+                       if m == "hybrid" else "")
+                    if approaching else ": it does not approach its order here") + ".")
     return text
+
+
+def claims_verdict(fig2, sizes, frame_ratios, omega_text):
+    """The paper's claims, one by one, against the numbers of the verdicts above."""
+    def span(values):
+        values = [v for v in values if finite(v)]
+        return f"{g(min(values), 2)} to {g(max(values), 2)}" if values else "-"
+    solved = [frame_ratios[(n, "hybrid+SOR rtol")] for n in sizes if (n, "hybrid+SOR rtol") in frame_ratios]
+    fast = [frame_ratios[(n, "hybrid+SOR sweeps")] for n in sizes if (n, "hybrid+SOR sweeps") in frame_ratios]
+    fast_err = [fig2_times(fig2, n)["hybrid+SOR sweeps"]["position_error"] for n in sizes if "hybrid+SOR sweeps" in fig2_times(fig2, n)]
+    rk4_err = [fig2_times(fig2, n)["rk4"]["position_error"] for n in sizes if "rk4" in fig2_times(fig2, n)]
+    said = []
+    if solved and max(solved) < 1:
+        said.append(f"\"the hybrid matches or beats explicit per frame\" holds only with a few fixed sweeps: with its solve "
+                    f"converged (SOR to rtol 1e-6, which at 0.02 s mostly hits its 2000-iteration cap) it runs at {span(solved)} "
+                    "of RK4's speed per frame")
+    if fast and fast_err:
+        said.append(f"\"without sacrificing accuracy\" does not hold at the steps that make it fast: the 4-sweep hybrid is "
+                    f"{span(fast)} times faster per frame than RK4 with an error of {span(fast_err)} of the cloth's size, "
+                    f"against RK4's {span(rk4_err)}")
+    if omega_text and not omega_text.startswith("**Does a larger omega give more accuracy per sweep?** Yes ("):
+        said.append("\"a larger omega gives higher accuracy for the same work\" holds only with enough sweeps: at one "
+                    "sweep every omega above 1 blew up somewhere")
+    if not said:
+        return None
+    return "**Where the paper's claims do not hold here**: " + "; ".join(said) + "."
 
 
 def verdicts(sweep, fig2, orders, slopes, scenes, sizes, plan):
     lines = ["## Verdicts", ""]
     per_frame, ratios = per_frame_verdict(fig2, sizes)
-    for text in (omega_verdict(sweep, scenes, plan), per_frame, growth_verdict(ratios, sizes),
+    omega_text = omega_verdict(sweep, scenes, plan)
+    for text in (omega_text, per_frame, growth_verdict(ratios, sizes),
                  accuracy_at_limit_verdict(fig2, sizes), per_step_verdict(fig2, sizes),
-                 equal_accuracy_verdict(sweep, scenes), best_method_verdict(sweep, scenes), orders_verdict(slopes, orders)):
+                 equal_accuracy_verdict(sweep, scenes), best_method_verdict(sweep, scenes), orders_verdict(slopes, orders),
+                 claims_verdict(fig2, sizes, ratios, omega_text)):
         if text:
             lines.append(f"- {text}")
     return "\n".join(lines) + "\n"
