@@ -121,3 +121,23 @@ def test_bad_effect_options_are_named(tmp_path, args, option):
     assert proc.returncode != 0
     assert any(option in line for line in petsc_error_message(proc.stdout + proc.stderr)), proc.stderr
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_rk4_integrates_gusting_wind_to_fourth_order(tmp_path):
+    """A flag in a wind gusting at 5 Hz: RK4's stages must see their own times (t + h/2, t + h),
+    or the time-dependent force is integrated to first order only (it was: slopes 0.99 and 1.06).
+    k_c = k_s, so that no spring law has a kink, which would cost orders of its own."""
+    args = ["-hc_nx", 4, "-hc_ny", 4, "-hc_pins", "left", "-hc_kc", 25, "-hc_effects", "gravity,wind",
+            "-hc_wind_velocity", "4,1,0", "-hc_wind_gust_amplitude", 0.8, "-hc_wind_gust_frequency", 5,
+            "-hc_integrator", "rk4", "-hc_output_every", 100000]
+
+    def final(dt):
+        steps = int(round(0.2 / dt))
+        f, _ = run(tmp_path, f"rk4_{steps}", args + ["-hc_dt", dt, "-hc_steps", steps])
+        with f:
+            return f[f"steps/{steps:06d}/position"][()]
+
+    reference = final(2.5e-5)
+    errors = [np.abs(final(dt) - reference).max() for dt in (1e-3, 5e-4, 2.5e-4)]
+    slopes = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    assert all(3.6 < s < 4.4 for s in slopes), (errors, slopes)
