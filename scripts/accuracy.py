@@ -4,8 +4,8 @@ measured against a converged reference (error) and by the clock (cost). A benchm
 Three studies, all on 1 MPI rank, one run at a time:
   sweep   per scene, a reference (RK4 at a tiny step, its convergence checked by doubling the
           step) and a sweep of configurations: error, cost, implicit fraction, iterations, stable
-  fig2    the paper's Fig. 2: the pendulum, 100 frames, each method at its largest stable step
-          (found by search), at 10x10 and larger grids
+  fig2    the paper's Fig. 2: the pendulum (100 frames at 10x10, fewer on the larger grids), each
+          method at its largest stable step (found by search), at 10x10, 32x32, 64x64 (--large: 128x128)
   orders  error against step on a smooth case: the measured convergence orders
 Writes docs/accuracy.csv (every run), docs/accuracy.md and its plots docs/images/accuracy_*.png.
 """
