@@ -26,12 +26,6 @@ CANDIDATE_DTS = [2e-2, 1e-2, 5e-3, 4e-3, 2.5e-3, 2e-3, 1e-3, 5e-4, 4e-4, 2.5e-4,
                  2.5e-5, 2e-5, 1e-5, 5e-6]
 
 
-# The flags blow in a steady wind here: RK4's four stages all take the wind at the step's start
-# time (src/rk4.c does not advance the time for its stages), so with gusts even the reference
-# would integrate the wind only to first order
-STEADY_WIND = ["-hc_wind_gust_amplitude", 0]
-
-
 def sor_sweeps(k, omega):
     """The paper's fixed work: k Richardson+SOR sweeps, no residual norm computed."""
     return ["-ksp_norm_type", "none", "-ksp_max_it", k, "-pc_sor_omega", omega]
@@ -69,7 +63,7 @@ def default_plan(args):
     sizes = [10, 32, 64] + ([128] if args.large else [])
     frames = {10: 100, 32: 50, 64: 20, 128: 10}
     return Plan(
-        scenes=[scene("pendulum", 1.0), scene("drape_32x32", 0.5), scene("flag", 1.0, *STEADY_WIND), scene("flag_hem", 1.0, *STEADY_WIND)],
+        scenes=[scene("pendulum", 1.0), scene("drape_32x32", 0.5), scene("flag", 1.0), scene("flag_hem", 1.0)],
         reference_dt=1.25e-5, explicit_dts=[1e-4, 2.5e-4, 5e-4, 1e-3, 2e-3], rk4_dts=[2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3],
         implicit_dts=[1e-3, 5e-3, 2e-2], cg_rtols=[1e-2, 1e-4, 1e-6],
         sor_dt=5e-3, sweeps=[1, 2, 4, 8, 16, 32], omegas=[1.0, 1.3, 1.6, 1.9],
@@ -83,7 +77,7 @@ def default_plan(args):
 
 def quick_plan(args):
     p = default_plan(args)
-    p.scenes = [scene("pendulum", 1.0), scene("flag_hem", 0.5, *STEADY_WIND)]
+    p.scenes = [scene("pendulum", 1.0), scene("flag_hem", 0.5)]
     p.explicit_dts, p.rk4_dts = [2.5e-4, 5e-4, 1e-3], [5e-4, 1e-3, 2e-3]
     p.implicit_dts, p.cg_rtols = [5e-3, 2e-2], [1e-2, 1e-6]
     p.sweeps, p.omegas = [1, 4, 16], [1.0, 1.6]

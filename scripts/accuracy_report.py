@@ -108,9 +108,6 @@ issue's questions, each with its numbers.
   `kinetic_peak`); the default factor, 10, lets explicit runs near their limit whose energy has
   grown several-fold pass as stable. Non-converged solves go on (`-hc_ksp_fail warn`); the CSV
   counts them (`ksp_failures`).
-- **The flags blow in a steady wind** (`-hc_wind_gust_amplitude 0`): RK4's four stages all take
-  the wind at the time of the step's start (`src/rk4.c` does not advance the time for its stages),
-  so with gusts even the reference integrates the wind only to first order.
 - **Configurations** (per scene): `explicit` (symplectic Euler) and `rk4` at steps
   {', '.join(f'{d:g}' for d in plan.explicit_dts)} and {', '.join(f'{d:g}' for d in plan.rk4_dts)} s, up to the first
   that blows up; `implicit` + CG (Jacobi) at `-ksp_rtol` {', '.join(f'{r:g}' for r in plan.cg_rtols)} and steps
