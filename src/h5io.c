@@ -3,13 +3,25 @@
 #include "h5io.h"
 
 /* File access through MPI-IO on the cloth's communicator; our own messages name the file, so
-   HDF5's error stack printing is off */
+   HDF5's error stack printing is off. The metadata cache never evicts, so the file's metadata
+   changes on disk only when we flush it (every output step): a run killed between flushes
+   leaves the file exactly as the last flush wrote it, not half-updated by an eviction. */
 hid_t ClothH5FileAccess(Cloth cloth)
 {
-  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  hid_t               fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5AC_cache_config_t mdc;
 
   H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
   H5Pset_fapl_mpio(fapl, PetscObjectComm((PetscObject)cloth), MPI_INFO_NULL);
+  mdc.version = H5AC__CURR_CACHE_CONFIG_VERSION;
+  if (H5Pget_mdc_config(fapl, &mdc) >= 0) {
+    mdc.evictions_enabled     = 0; /* HDF5 requires automatic resizing off with it */
+    mdc.incr_mode             = H5C_incr__off;
+    mdc.flash_incr_mode       = H5C_flash_incr__off;
+    mdc.decr_mode             = H5C_decr__off;
+    mdc.dirty_bytes_threshold = 16 * 1024 * 1024; /* parallel: no collective metadata write between flushes */
+    if (H5Pset_mdc_config(fapl, &mdc) < 0) PetscCallAbort(PETSC_COMM_SELF, PetscInfo(cloth, "HDF5 refused the metadata cache settings; evictions stay on\n"));
+  }
   return fapl;
 }
 
