@@ -31,6 +31,14 @@ def panels(n, width=5.2, height=4.2):
     return fig, flat[:n]
 
 
+def save(fig, legend_ax, path, fontsize=7):
+    """The legend on one panel, then the figure into path."""
+    legend_ax.legend(fontsize=fontsize)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def plot_pareto(sweep, scenes, references, path):
     fig, axes = panels(len(scenes))
     for ax, sc in zip(axes, scenes):
@@ -49,10 +57,7 @@ def plot_pareto(sweep, scenes, references, path):
         ax.set_xlabel("wall seconds per simulated second")
         ax.set_ylabel("RMS position error / cloth size")
         ax.set_title(sc)
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save(fig, axes[0], path)
 
 
 def plot_omega(sweep, scenes, plan, path):
@@ -71,10 +76,7 @@ def plot_omega(sweep, scenes, plan, path):
         ax.set_xlabel(f"SOR sweeps per step (dt {plan.sor_dt:g} s)")
         ax.set_ylabel("RMS position error / cloth size")
         ax.set_title(sc)
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save(fig, axes[0], path)
 
 
 def plot_fig2(fig2, path):
@@ -89,10 +91,7 @@ def plot_fig2(fig2, path):
         ax.set_xlabel("particles (pendulum, n x n)")
         ax.set_ylabel(label)
         ax.set_title("each method at its largest stable step", fontsize=9)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save(fig, axes[0], path, fontsize=8)
 
 
 def plot_orders(orders, slopes, path):
@@ -104,7 +103,4 @@ def plot_orders(orders, slopes, path):
     log_axes(ax)
     ax.set_xlabel("time step (s)")
     ax.set_ylabel("RMS position error / cloth size")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save(fig, ax, path, fontsize=8)
