@@ -149,7 +149,7 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   hsize_t              nstats, keep = 0;
   H5G_info_t           info;
   PetscInt             particles, first = 0, restarts = 0;
-  int                  zero = 0, *rowstep;
+  int                  zero = 0, *rowstep, last;
 
   PetscFunctionBegin;
   fapl      = ClothH5FileAccess(cloth);
@@ -176,8 +176,9 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   if (nstats) OUTCHECK(H5Dread(out->stats, stype, H5S_ALL, H5S_ALL, H5P_DEFAULT, rowstep), "read /stats");
   H5Tclose(stype);
   while (keep < nstats && rowstep[keep] <= ckpt) keep++;
-  PetscCheck(keep ? rowstep[keep - 1] == ckpt : ckpt == first, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, keep ? rowstep[keep - 1] : (int)first, ckpt);
+  last = keep ? rowstep[keep - 1] : (int)first;
   PetscCall(PetscFree(rowstep));
+  PetscCheck(last == ckpt, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, last, ckpt);
   OUTCHECK(H5Dset_extent(out->stats, &keep), "shorten /stats");
   out->stats_written = keep;
 
