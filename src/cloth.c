@@ -5,7 +5,7 @@
 
 PetscClassId  CLOTH_CLASSID;
 PetscLogStage CLOTH_StageFirst, CLOTH_StageSteps;
-PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step;
+PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton;
 
 const char *const ClothIntegrators[]     = {"explicit", "rk4", "implicit", "hybrid", "ClothIntegrator", "CLOTH_", NULL};
 const char *const ClothSpringFamilies[]  = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
@@ -33,6 +33,7 @@ PetscErrorCode ClothInitializePackage(void)
   PetscCall(PetscLogEventRegister("ClothSubregions", CLOTH_CLASSID, &CLOTH_Subregions));
   PetscCall(PetscLogEventRegister("ClothAssembly", CLOTH_CLASSID, &CLOTH_Assembly));
   PetscCall(PetscLogEventRegister("ClothSolve", CLOTH_CLASSID, &CLOTH_Solve));
+  PetscCall(PetscLogEventRegister("ClothNewton", CLOTH_CLASSID, &CLOTH_Newton));
   PetscCall(PetscLogEventRegister("ClothGhostExch", CLOTH_CLASSID, &CLOTH_Ghost));
   PetscCall(PetscLogEventRegister("ClothOutput", CLOTH_CLASSID, &CLOTH_Output));
   PetscCall(PetscRegisterFinalize(ClothFinalizePackage));
@@ -73,6 +74,8 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->progress = (PetscBool)(isatty(STDOUT_FILENO) && !getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMI_RANK"));
   c->ksp_fail_error  = PETSC_TRUE;
   c->explicit_guess  = PETSC_TRUE;
+  c->newton_its      = 1;
+  c->newton_rtol     = 1e-4;
   c->aij_fill        = PETSC_TRUE;
   c->blowup_factor   = 10;
   c->reverse_forces  = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
@@ -157,6 +160,10 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   cloth->ksp_fail_error = (PetscBool)fail;
   PetscCall(PetscOptionsEList("-hc_initial_guess", "Initial guess of the linear solve: explicit (h M^-1 f, the paper's) or zero", "", ClothGuess, 2, ClothGuess[guess], &guess, NULL));
   cloth->explicit_guess = (PetscBool)guess;
+  PetscCall(PetscOptionsInt("-hc_newton_its", "Linearisations of each implicit step: 1 is the paper's semi-implicit step; more are Newton iterations on backward Euler (docs/stability.md)", "", cloth->newton_its, &cloth->newton_its, NULL));
+  PetscCheck(cloth->newton_its >= 1, comm, PETSC_ERR_USER_INPUT, "-hc_newton_its must be at least 1, not %" PetscInt_FMT, cloth->newton_its);
+  PetscCall(PetscOptionsReal("-hc_newton_rtol", "Newton iterations stop when the backward Euler residual is below this fraction of |h f| + |M v|", "", cloth->newton_rtol, &cloth->newton_rtol, NULL));
+  PetscCall(CheckPositive(comm, "-hc_newton_rtol", cloth->newton_rtol, PETSC_TRUE));
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
   PetscCall(PetscOptionsBool("-hc_progress", "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)", "", cloth->progress, &cloth->progress, NULL));
@@ -283,6 +290,8 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->stats.ksp_iterations     = 0;
   cloth->stats.ksp_residual       = 0;
   cloth->stats.ksp_reason         = KSP_CONVERGED_ITERATING;
+  cloth->stats.newton_iterations  = 0;
+  cloth->stats.newton_residual    = 0;
   if (cloth->integrator == CLOTH_RK4) PetscCall(ClothStepRK4(cloth));
   else PetscCall(ClothStepEuler(cloth));
   PetscCall(ClothEffectsConstrain(cloth));
@@ -451,6 +460,9 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(VecDestroy(&c->Vs));
   PetscCall(VecDestroy(&c->Kx));
   PetscCall(VecDestroy(&c->Kv));
+  PetscCall(VecDestroy(&c->newton_fi0));
+  PetscCall(VecDestroy(&c->newton_fk));
+  PetscCall(VecDestroy(&c->newton_prev));
   PetscCall(VecDestroy(&c->label));
   PetscCall(VecDestroy(&c->natural));
   PetscCall(VecScatterDestroy(&c->to_natural));

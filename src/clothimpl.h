@@ -93,6 +93,8 @@ struct _p_Cloth {
   ClothPartitioner    partitioner;
   PetscBool           ksp_fail_error;
   PetscBool           explicit_guess; /* dv0 = h M^-1 f, as in the paper */
+  PetscInt            newton_its;     /* linearisations per step: 1 is the paper's (newton.c) */
+  PetscReal           newton_rtol;
   char                pin_names[PETSC_MAX_PATH_LEN];
   PetscInt           *pin_indices, npin_indices;
 
@@ -138,6 +140,7 @@ struct _p_Cloth {
   Mat        A;
   Vec        b, dv, r;
   KSP        ksp;
+  Vec        newton_fi0, newton_fk, newton_prev; /* newton.c */
   PetscBool  pattern_changed;
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
   PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
@@ -167,7 +170,7 @@ static inline const ClothSpringMaterial *ClothSpringMaterialOf(Cloth cloth, Pets
   return r ? &cloth->regions[r - 1].material[cloth->springs.family[s]] : &cloth->material[cloth->springs.family[s]];
 }
 
-PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step;
+PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton;
 
 /* materials per region (material.c) */
 PETSC_INTERN PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *, Cloth);
@@ -192,6 +195,7 @@ PETSC_INTERN PetscErrorCode ClothExchangeLabels(Cloth, const PetscReal[], PetscR
 
 /* forces and energies (forces.c) */
 PETSC_INTERN PetscErrorCode ClothComputeForces(Cloth, Vec, Vec, Vec);
+PETSC_INTERN PetscErrorCode ClothComputeImplicitForces(Cloth, Vec, Vec, Vec);
 PETSC_INTERN PetscErrorCode ClothComputeEnergies(Cloth, PetscReal *, PetscReal *);
 
 /* criterion and subregions (criterion.c) */
@@ -204,6 +208,7 @@ PETSC_INTERN PetscErrorCode ClothCountSubregions(Cloth, PetscInt *, PetscInt *, 
 /* the implicit system (system.c) */
 PETSC_INTERN PetscErrorCode ClothSystemCreateKSP(Cloth);
 PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec);
+PETSC_INTERN PetscErrorCode ClothSystemSolveAt(Cloth, Vec, Vec, Vec, Vec, PetscBool, Vec);
 PETSC_INTERN PetscErrorCode ClothSystemConfigureKSP(Cloth, KSP);
 PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
@@ -212,11 +217,12 @@ PETSC_INTERN PetscErrorCode ClothSubregionSolveDestroy(Cloth);
 
 /* integrators (step.c, rk4.c) */
 PETSC_INTERN PetscErrorCode ClothStepEuler(Cloth);
+PETSC_INTERN PetscErrorCode ClothNewtonIterate(Cloth, Vec);
 PETSC_INTERN PetscErrorCode ClothStepRK4(Cloth);
 
 /* effects (effects/) */
 PETSC_INTERN PetscErrorCode ClothEffectsCreate(Cloth);
-PETSC_INTERN PetscErrorCode ClothEffectsAddForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsAddForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscBool);
 PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);

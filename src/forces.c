@@ -5,8 +5,10 @@
    -hc_ghost_forces reverse (default): each spring is computed once, by the rank of its first end,
    which adds to both ends; the ghosts' shares are then added to their owners (reverse scatter-add).
    redundant: every spring with an owned end is computed, and one that crosses ranks is computed on
-   both; each rank adds only to its own ends, with no communication. */
-PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
+   both; each rank adds only to its own ends, with no communication.
+   implicit_only: only what the implicit system holds, the implicit springs and, on implicit
+   particles, the effects that have a Jacobian (the Newton iterations' residual, newton.c). */
+static PetscErrorCode ComputeForces(Cloth cloth, Vec X, Vec V, Vec F, PetscBool implicit_only)
 {
   Vec                Xl, Vl, Fl;
   const PetscScalar *x, *v;
@@ -29,13 +31,14 @@ PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
     PetscReal      fa[3];
 
     if (cloth->reverse_forces && a >= nl) continue; /* the other rank computes it */
+    if (implicit_only && !cloth->springs.implicit[s]) continue;
     ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, NULL, NULL);
     if (a < nt)
       for (PetscInt c = 0; c < 3; c++) f[3 * a + c] += fa[c];
     if (b < nt)
       for (PetscInt c = 0; c < 3; c++) f[3 * b + c] -= fa[c];
   }
-  PetscCall(ClothEffectsAddForces(cloth, x, v, f));
+  PetscCall(ClothEffectsAddForces(cloth, x, v, f, implicit_only));
   PetscCall(VecRestoreArray(Fl, &f));
   PetscCall(VecRestoreArrayRead(Vl, &v));
   PetscCall(VecRestoreArrayRead(Xl, &x));
@@ -50,6 +53,20 @@ PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
     PetscCall(VecGhostUpdateEnd(F, ADD_VALUES, SCATTER_REVERSE));
     PetscCall(PetscLogEventEnd(CLOTH_Ghost, cloth, 0, 0, 0));
   }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothComputeForces(Cloth cloth, Vec X, Vec V, Vec F)
+{
+  PetscFunctionBegin;
+  PetscCall(ComputeForces(cloth, X, V, F, PETSC_FALSE));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothComputeImplicitForces(Cloth cloth, Vec X, Vec V, Vec F)
+{
+  PetscFunctionBegin;
+  PetscCall(ComputeForces(cloth, X, V, F, PETSC_TRUE));
   PetscFunctionReturn(0);
 }
 

@@ -41,6 +41,8 @@ typedef struct {
   PetscInt           ksp_iterations;
   PetscReal          ksp_residual; /* true relative residual ||b - A dv|| / ||b|| after the solve */
   KSPConvergedReason ksp_reason;
+  PetscInt           newton_iterations; /* linearisations of the step: 1, the paper's, or more with -hc_newton_its */
+  PetscReal          newton_residual;   /* |R| / (|h f| + |M v|) of the backward Euler residual after them (0: not measured) */
   PetscReal          wall_seconds; /* wall time of this step */
 } ClothStats;
 

@@ -19,8 +19,8 @@ typedef struct {
   double time, kinetic_energy, potential_energy;
   int    implicit_particles, subregions, largest_subregion, crossing_subregions, ksp_iterations;
   double ksp_residual;
-  int    ksp_reason;
-  double wall_seconds;
+  int    ksp_reason, newton_iterations;
+  double newton_residual, wall_seconds;
 } StatsRow;
 
 struct _ClothOutput {
@@ -130,6 +130,8 @@ static hid_t StatsType(void)
   STATS_FIELD(ksp_iterations, H5T_NATIVE_INT);
   STATS_FIELD(ksp_residual, H5T_NATIVE_DOUBLE);
   STATS_FIELD(ksp_reason, H5T_NATIVE_INT);
+  STATS_FIELD(newton_iterations, H5T_NATIVE_INT);
+  STATS_FIELD(newton_residual, H5T_NATIVE_DOUBLE);
   STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
 #undef STATS_FIELD
   return type;
@@ -344,6 +346,8 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->ksp_iterations     = (int)s->ksp_iterations;
   row->ksp_residual       = s->ksp_residual;
   row->ksp_reason         = (int)s->ksp_reason;
+  row->newton_iterations  = (int)s->newton_iterations;
+  row->newton_residual    = s->newton_residual;
   row->wall_seconds       = s->wall_seconds;
   PetscFunctionReturn(0);
 }

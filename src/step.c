@@ -29,7 +29,10 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   cloth->stats.implicit_particles = total[0];
   /* the subregions first: a local solve needs to know which of them cross ranks */
   if (total[0]) PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
-  if (total[1]) PetscCall(ClothSystemSolve(cloth, cloth->Kv));
+  if (total[1]) {
+    PetscCall(ClothSystemSolve(cloth, cloth->Kv));
+    PetscCall(ClothNewtonIterate(cloth, cloth->Kv));
+  }
 
   PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));
   PetscCall(VecGetArray(cloth->X, &x));

@@ -179,12 +179,16 @@ static void CompressionAhead(const PetscReal xa[3], const PetscReal xb[3], const
     for (int j = 0; j < 3; j++) Jx[3 * i + j] = -m->kc * u[i] * u[j];
 }
 
-static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
+/* The system linearised at the state (X, V) with the forces f there. The paper's step (newton
+   false) linearises at the step's start, b = h f + h^2 (df/dx) V; a Newton iteration (newton.c)
+   at its iterate's end state X = x + h (v + W), V = v + W, where dv = W + (the correction):
+     b = h f - h^2 (df/dx) W - h (df/dv) W. */
+static PetscErrorCode Assemble(Cloth cloth, Vec X, Vec V, const PetscScalar *f, Vec W, PetscBool newton)
 {
   const PetscInt     nl = cloth->nlocal;
-  const PetscReal    h  = cloth->dt;
-  Vec                Xl, Vl;
-  const PetscScalar *x, *v;
+  const PetscReal    h  = cloth->dt, wx = newton ? -1 : 1, wv = newton ? -1 : 0;
+  Vec                Xl, Vl, Wl;
+  const PetscScalar *x, *v, *w;
   PetscScalar       *b, *val;
   PetscInt           rstart, n;
   PetscBool          filled, effects;
@@ -198,10 +202,12 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
   PetscCall(PetscArrayzero(val, 9 * cloth->blk_ptr[n]));
   PetscCall(VecGetOwnershipRange(cloth->b, &rstart, NULL));
   rstart /= 3;
-  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
-  PetscCall(VecGhostGetLocalForm(cloth->V, &Vl));
+  PetscCall(VecGhostGetLocalForm(X, &Xl));
+  PetscCall(VecGhostGetLocalForm(V, &Vl));
+  PetscCall(VecGhostGetLocalForm(W, &Wl));
   PetscCall(VecGetArrayRead(Xl, &x));
   PetscCall(VecGetArrayRead(Vl, &v));
+  PetscCall(VecGetArrayRead(Wl, &w));
   PetscCall(VecGetArray(cloth->b, &b));
   PetscCall(ClothEffectsHaveJacobian(cloth, &effects));
   if (effects) {
@@ -219,19 +225,20 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
     /* an effect's own blocks go in with the particle's springs: implicit rows only */
     if (effects && cloth->implicit_particle[l]) {
       for (PetscInt i = 0; i < 9; i++) val[9 * cloth->blk_ptr[r] + i] -= h * h * EJx[9 * l + i] + h * EJv[9 * l + i];
-      for (PetscInt i = 0; i < 3; i++) b[3 * r + i] += h * h * (EJx[9 * l + 3 * i] * v[3 * l] + EJx[9 * l + 3 * i + 1] * v[3 * l + 1] + EJx[9 * l + 3 * i + 2] * v[3 * l + 2]);
+      for (PetscInt i = 0; i < 3; i++)
+        for (PetscInt j = 0; j < 3; j++) b[3 * r + i] += (wx * h * h * EJx[9 * l + 3 * i + j] + wv * h * EJv[9 * l + 3 * i + j]) * w[3 * l + j];
     }
   }
   if (effects) PetscCall(PetscFree2(EJx, EJv));
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], bb = cloth->springs.ends[2 * s + 1];
-    PetscReal      fa[3], Jx[9], Jv[9], off[9], dvel[3];
+    PetscReal      fa[3], Jx[9], Jv[9], off[9], dw[3];
 
     if (!cloth->springs.implicit[s]) continue;
     ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, Jx, Jv);
-    if (cloth->springs.family[s] == CLOTH_STRUCTURAL) CompressionAhead(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], h, ClothSpringMaterialOf(cloth, s), Jx);
+    if (cloth->springs.family[s] == CLOTH_STRUCTURAL && !newton) CompressionAhead(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], h, ClothSpringMaterialOf(cloth, s), Jx);
     for (PetscInt i = 0; i < 9; i++) off[i] = h * h * Jx[i] + h * Jv[i];
-    for (PetscInt c = 0; c < 3; c++) dvel[c] = v[3 * a + c] - v[3 * bb + c];
+    for (PetscInt c = 0; c < 3; c++) dw[c] = w[3 * a + c] - w[3 * bb + c];
     /* the same blocks serve both ends: df_b/dx_b = df_a/dx_a, df_b/dx_a = -df_a/dx_a */
     for (PetscInt e = 0; e < 2; e++) {
       const PetscInt  p = e ? bb : a, diag = cloth->slot[4 * s + 2 * e], offd = cloth->slot[4 * s + 2 * e + 1];
@@ -241,14 +248,17 @@ static PetscErrorCode Assemble(Cloth cloth, const PetscScalar *f)
       for (PetscInt i = 0; i < 9; i++) val[9 * diag + i] -= off[i];
       if (offd >= 0)
         for (PetscInt i = 0; i < 9; i++) val[9 * offd + i] += off[i];
-      for (PetscInt i = 0; i < 3; i++) b[3 * (cloth->row[p] - rstart) + i] += sign * h * h * (Jx[3 * i] * dvel[0] + Jx[3 * i + 1] * dvel[1] + Jx[3 * i + 2] * dvel[2]);
+      for (PetscInt i = 0; i < 3; i++)
+        for (PetscInt j = 0; j < 3; j++) b[3 * (cloth->row[p] - rstart) + i] += sign * (wx * h * h * Jx[3 * i + j] + wv * h * Jv[3 * i + j]) * dw[j];
     }
   }
   PetscCall(VecRestoreArray(cloth->b, &b));
+  PetscCall(VecRestoreArrayRead(Wl, &w));
   PetscCall(VecRestoreArrayRead(Vl, &v));
   PetscCall(VecRestoreArrayRead(Xl, &x));
-  PetscCall(VecGhostRestoreLocalForm(cloth->V, &Vl));
-  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  PetscCall(VecGhostRestoreLocalForm(W, &Wl));
+  PetscCall(VecGhostRestoreLocalForm(V, &Vl));
+  PetscCall(VecGhostRestoreLocalForm(X, &Xl));
   PetscCall(ClothAIJFill(cloth, &filled));
   if (!filled) {
     for (PetscInt k = 0; k < n; k++) {
@@ -274,9 +284,10 @@ static PetscErrorCode ResidualNorm(Cloth cloth, PetscReal *rnorm)
   PetscFunctionReturn(0);
 }
 
-/* Solve for the implicit particles' dv. DV holds, on owned particles, the explicit update h f/m
-   on entry (the paper's initial guess) and the solution on the implicit rows on exit. */
-PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
+/* Solve for the implicit particles' dv, the system linearised at (X, V) with forces F there (see
+   Assemble for W and newton). DV holds, on owned particles, the initial guess on entry (the explicit
+   update h f/m, the paper's, or a Newton iterate) and the solution on the implicit rows on exit. */
+PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, PetscBool newton, Vec DV)
 {
   const PetscScalar *f, *sol;
   PetscScalar       *dvel, *guess;
@@ -285,9 +296,9 @@ PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
   KSPConvergedReason reason;
 
   PetscFunctionBegin;
-  PetscCall(VecGetArrayRead(cloth->F, &f));
-  PetscCall(Assemble(cloth, f));
-  PetscCall(VecRestoreArrayRead(cloth->F, &f));
+  PetscCall(VecGetArrayRead(F, &f));
+  PetscCall(Assemble(cloth, X, V, f, W, newton));
+  PetscCall(VecRestoreArrayRead(F, &f));
   PetscCall(VecGetOwnershipRange(cloth->dv, &rstart, NULL));
   rstart /= 3;
   PetscCall(VecGetArray(DV, &dvel));
@@ -328,5 +339,13 @@ PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
       for (PetscInt c = 0; c < 3; c++) dvel[3 * l + c] = sol[3 * (cloth->row[l] - rstart) + c];
   PetscCall(VecRestoreArrayRead(cloth->dv, &sol));
   PetscCall(VecRestoreArray(DV, &dvel));
+  PetscFunctionReturn(0);
+}
+
+/* The paper's step: linearised at the step's start */
+PetscErrorCode ClothSystemSolve(Cloth cloth, Vec DV)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothSystemSolveAt(cloth, cloth->X, cloth->V, cloth->F, cloth->V, PETSC_FALSE, DV));
   PetscFunctionReturn(0);
 }

@@ -45,14 +45,19 @@ sys.path.insert(0, str(REPO / "scripts"))
 import stability_map as sm  # noqa: E402
 
 H = 1 / 30
-ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
+ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
 DRIVER = Path(__file__).resolve().parent / "stability_driver.py"
 
+# Newton iterations on backward Euler (src/newton.c) for the steps that move the cloth by about its
+# spacing, where the paper's single linearisation cannot see what the step does (finding 5)
+NEWTON = ["-hc_newton_its", 20]
 INTEGRATOR_ARGS = {
     "implicit": ["-hc_integrator", "implicit"],
     "hybrid": ["-hc_integrator", "hybrid"] + sm.HYBRID_CG,
     "hybrid-sor": ["-hc_integrator", "hybrid"],
     "hybrid-sor-warn": ["-hc_integrator", "hybrid", "-hc_ksp_fail", "warn"],
+    "implicit-newton": ["-hc_integrator", "implicit"] + NEWTON,
+    "hybrid-newton": ["-hc_integrator", "hybrid"] + sm.HYBRID_CG + NEWTON,
     "explicit": ["-hc_integrator", "explicit"],
     "explicit-safe": ["-hc_integrator", "explicit"],
     "rk4": ["-hc_integrator", "rk4"],
@@ -208,7 +213,9 @@ CASES = [
          drape() + FREE + ["-hc_dt", 1e-2, "-hc_steps", 200, "-hc_output_every", 10], {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"},
          strain="energy", python_state={"state": "random_velocity", "amplitude": 5.0}),
     Case("random_velocity_h30", "The same at h = 1/30 s: neighbours move up to 3 spacings apart per step. The step is linearised at its start, where a spring at its rest length has no stiffness across it, so it cannot see the stretch sqrt(L^2 + d^2) - L of ends moved d across it: the first step gains energy (finding 5).",
-         "bounded.", drape() + FREE, {"implicit": "bounded", "hybrid": "bounded"}, python_state={"state": "random_velocity", "amplitude": 5.0}),
+         "bounded with the paper's single linearisation; with -hc_newton_its 20 stable, E(0) from the state set, strain within the energy bound.",
+         drape() + FREE, {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable"},
+         strain="energy", python_state={"state": "random_velocity", "amplitude": 5.0}),
     Case("degenerate_1e-13", "The drape shrunk to 1e-13 of its size (-hc_initial_stretch 1e-13): every spring shorter than 1e-12 of its rest length, so without direction, force or Jacobian, until gravity pulls the free particles off the pins.",
          "stable; strain within the energy bound (the springs' initial energy is released).",
          drape() + ["-hc_initial_stretch", 1e-13], {"implicit": "stable", "hybrid": "stable"}, strain="energy"),
@@ -224,14 +231,17 @@ CASES = [
          drape() + WIND + ["-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 1], {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"},
          energy="wind", strain="energy"),
     Case("wind_gusts_h30", "The same at h = 1/30 s: the wind's first steps push the flat flag 10 cm and more across its own springs in a step, which the linearised step cannot see (finding 5).",
-         "bounded (with the wind bound).", drape() + WIND + ["-hc_output_every", 1], {"implicit": "bounded", "hybrid": "bounded"}, energy="wind"),
+         "bounded with the paper's single linearisation; with -hc_newton_its 20 stable with the wind bound, strain within the energy bound.",
+         drape() + WIND + ["-hc_output_every", 1], {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable"},
+         energy="wind", strain="energy"),
     Case("fast_pins", "The drape pulled by its pins at (10, 0, 5) m/s (-hc_pin_velocity), 2 s at h = 1/30 s: the pins travel 22 m.",
          "stable in the pins' frame; strain within the energy bound (in that frame).",
          drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_output_every", 1],
          {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"}, energy="pin frame", strain="energy"),
     Case("fast_pins_h100", "The same at h = 1e-2 s: the pins move 11 cm, the spacing, across their column springs in the first step, which the linearised step cannot see (finding 5); at 1/30 s its stronger numerical damping hides it, at 3e-3 s and below the step is small enough.",
-         "bounded (in the pins' frame).", drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 1],
-         {"implicit": "bounded", "hybrid": "bounded"}, energy="pin frame"),
+         "bounded with the paper's single linearisation; with -hc_newton_its 20 stable in the pins' frame, strain within the energy bound (in that frame).",
+         drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 1],
+         {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable"}, energy="pin frame", strain="energy"),
     Case("fast_pins_h3e-3", "The same at h = 3e-3 s (3 cm per step), 0.45 s.",
          "stable in the pins' frame; strain within the energy bound.", drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_dt", 3e-3, "-hc_steps", 150, "-hc_output_every", 1],
          {"implicit": "stable", "hybrid": "stable"}, energy="pin frame", strain="energy"),

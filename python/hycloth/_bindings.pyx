@@ -49,6 +49,8 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  ksp_iterations
         PetscReal ksp_residual
         int       ksp_reason
+        PetscInt  newton_iterations
+        PetscReal newton_residual
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)

@@ -59,15 +59,29 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+/* implicit_only: only the effects with a Jacobian, and only on the implicit particles (what the
+   implicit rows hold) */
+PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, PetscBool implicit_only)
 {
+  const PetscInt nl = cloth->nlocal;
+  PetscReal     *fe = NULL;
+
   PetscFunctionBegin;
   for (ClothEffect e = cloth->effects; e; e = e->next) {
     if (!e->addforces) continue; /* a collider only constrains */
+    if (implicit_only && !e->addjacobian) continue;
     PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
-    PetscCall(e->addforces(e, cloth, x, v, f));
+    if (implicit_only) {
+      if (!fe) PetscCall(PetscMalloc1(3 * nl, &fe));
+      PetscCall(PetscArrayzero(fe, 3 * nl));
+      PetscCall(e->addforces(e, cloth, x, v, fe));
+      for (PetscInt l = 0; l < nl; l++)
+        if (cloth->implicit_particle[l])
+          for (PetscInt c = 0; c < 3; c++) f[3 * l + c] += fe[3 * l + c];
+    } else PetscCall(e->addforces(e, cloth, x, v, f));
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
   }
+  PetscCall(PetscFree(fe));
   PetscFunctionReturn(0);
 }
 
@@ -148,9 +162,9 @@ PetscErrorCode ClothEffectsTestJacobian(Cloth cloth)
       PetscCall(PetscArrayzero(fp, 3 * nt));
       PetscCall(PetscArrayzero(fm, 3 * nt));
       v[3 * l + j] = save + eps;
-      PetscCall(ClothEffectsAddForces(cloth, x, v, fp));
+      PetscCall(ClothEffectsAddForces(cloth, x, v, fp, PETSC_FALSE));
       v[3 * l + j] = save - eps;
-      PetscCall(ClothEffectsAddForces(cloth, x, v, fm));
+      PetscCall(ClothEffectsAddForces(cloth, x, v, fm, PETSC_FALSE));
       v[3 * l + j] = save;
       for (PetscInt i = 0; i < 3; i++) {
         const PetscReal fd = (fp[3 * l + i] - fm[3 * l + i]) / (2 * eps);

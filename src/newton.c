@@ -1,0 +1,143 @@
+/* -hc_newton_its N: Newton iterations on the backward Euler step of the implicit rows,
+     R(dv) = M dv - h f(x + h (v + dv), v + dv) = 0,
+   after the paper's single linearisation (iteration 1, at the step's start). The paper's step
+   linearises once; when a step moves particles by about their spacing, the start's Jacobian cannot
+   see what the step does (a spring at its rest length has no stiffness across it, so ends moved d
+   across it stretch it by sqrt(L^2 + d^2) - L unseen) and the step gains energy
+   (docs/stability.md). Each further iteration relinearises at the iterate's end state and solves
+   the same AIJ system for the next iterate, by the same KSP and flags.
+
+   In the hybrid, only the implicit part moves to the end state: the residual's forces are those of
+   the step's start, with the implicit springs (and, on implicit particles, the effects that have a
+   Jacobian) evaluated at the end state instead. Explicit particles keep their explicit update.
+
+   A step is taken only if it lowers |R| (backtracking: halve it up to NEWTON_HALVINGS times);
+   otherwise the iterations stop at the best iterate. They stop when |R| <= -hc_newton_rtol times
+   the reference |h f| + |M v| over the implicit rows. */
+#include "clothimpl.h"
+
+#define NEWTON_HALVINGS 8
+
+/* The end state of the iterate DV, and the forces of the residual there, into Fk; |R| over the rows */
+static PetscErrorCode Residual(Cloth cloth, Vec DV, PetscReal *rnorm)
+{
+  const PetscReal    h = cloth->dt;
+  const PetscScalar *x, *v, *dv, *f0, *fi0, *fi;
+  PetscScalar       *xs, *vs, *fk;
+  PetscReal          local = 0;
+
+  PetscFunctionBegin;
+  PetscCall(VecGetArrayRead(cloth->X, &x));
+  PetscCall(VecGetArrayRead(cloth->V, &v));
+  PetscCall(VecGetArrayRead(DV, &dv));
+  PetscCall(VecGetArray(cloth->Xs, &xs));
+  PetscCall(VecGetArray(cloth->Vs, &vs));
+  for (PetscInt i = 0; i < 3 * cloth->nlocal; i++) {
+    vs[i] = v[i] + dv[i];
+    xs[i] = x[i] + h * vs[i];
+  }
+  PetscCall(VecRestoreArray(cloth->Vs, &vs));
+  PetscCall(VecRestoreArray(cloth->Xs, &xs));
+  PetscCall(VecRestoreArrayRead(DV, &dv));
+  PetscCall(VecRestoreArrayRead(cloth->V, &v));
+  PetscCall(VecRestoreArrayRead(cloth->X, &x));
+  PetscCall(ClothComputeImplicitForces(cloth, cloth->Xs, cloth->Vs, cloth->Kx));
+
+  PetscCall(VecGetArrayRead(cloth->F, &f0));
+  PetscCall(VecGetArrayRead(cloth->newton_fi0, &fi0));
+  PetscCall(VecGetArrayRead(cloth->Kx, &fi));
+  PetscCall(VecGetArrayRead(DV, &dv));
+  PetscCall(VecGetArray(cloth->newton_fk, &fk));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    for (PetscInt c = 0; c < 3; c++) {
+      const PetscInt i = 3 * l + c;
+
+      fk[i] = f0[i] - fi0[i] + fi[i];
+      if (cloth->row[l] >= 0) local += PetscSqr(cloth->mass[l] * dv[i] - h * fk[i]);
+    }
+  PetscCall(VecRestoreArray(cloth->newton_fk, &fk));
+  PetscCall(VecRestoreArrayRead(DV, &dv));
+  PetscCall(VecRestoreArrayRead(cloth->Kx, &fi));
+  PetscCall(VecRestoreArrayRead(cloth->newton_fi0, &fi0));
+  PetscCall(VecRestoreArrayRead(cloth->F, &f0));
+  PetscCallMPI(MPIU_Allreduce(&local, rnorm, 1, MPIU_REAL, MPIU_SUM, PetscObjectComm((PetscObject)cloth)));
+  *rnorm = PetscSqrtReal(*rnorm);
+  PetscFunctionReturn(0);
+}
+
+/* |h f| + |M v| over the rows, at the step's start: the scale of the residual */
+static PetscErrorCode Reference(Cloth cloth, PetscReal *ref)
+{
+  const PetscScalar *f, *v;
+  PetscReal          local[2] = {0, 0}, global[2];
+
+  PetscFunctionBegin;
+  PetscCall(VecGetArrayRead(cloth->F, &f));
+  PetscCall(VecGetArrayRead(cloth->V, &v));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    if (cloth->row[l] >= 0)
+      for (PetscInt c = 0; c < 3; c++) {
+        local[0] += PetscSqr(cloth->dt * f[3 * l + c]);
+        local[1] += PetscSqr(cloth->mass[l] * v[3 * l + c]);
+      }
+  PetscCall(VecRestoreArrayRead(cloth->V, &v));
+  PetscCall(VecRestoreArrayRead(cloth->F, &f));
+  PetscCallMPI(MPIU_Allreduce(local, global, 2, MPIU_REAL, MPIU_SUM, PetscObjectComm((PetscObject)cloth)));
+  *ref = PetscSqrtReal(global[0]) + PetscSqrtReal(global[1]);
+  PetscFunctionReturn(0);
+}
+
+/* DV: the paper's solution on entry, the last accepted iterate on exit */
+PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV)
+{
+  PetscReal rnorm, ref, trial;
+  PetscInt  its = 1, ksp_its;
+
+  PetscFunctionBegin;
+  cloth->stats.newton_iterations = 1;
+  cloth->stats.newton_residual   = 0;
+  if (cloth->newton_its < 2) PetscFunctionReturn(0);
+  PetscCall(PetscLogEventBegin(CLOTH_Newton, cloth, 0, 0, 0));
+  if (!cloth->newton_fi0) {
+    PetscCall(VecDuplicate(cloth->F, &cloth->newton_fi0));
+    PetscCall(VecDuplicate(cloth->F, &cloth->newton_fk));
+    PetscCall(VecDuplicate(cloth->F, &cloth->newton_prev));
+  }
+  PetscCall(ClothComputeImplicitForces(cloth, cloth->X, cloth->V, cloth->newton_fi0));
+  PetscCall(Reference(cloth, &ref));
+  PetscCall(Residual(cloth, DV, &rnorm));
+  ksp_its = cloth->stats.ksp_iterations;
+  while (its < cloth->newton_its && rnorm > cloth->newton_rtol * ref) {
+    PetscReal alpha = 1;
+    PetscBool accepted = PETSC_FALSE;
+
+    /* the next iterate: the system linearised at this one's end state (Xs, Vs, forces in newton_fk) */
+    PetscCall(VecCopy(DV, cloth->newton_prev));
+    PetscCall(ClothGhostUpdate(cloth, cloth->newton_prev));
+    PetscCall(ClothSystemSolveAt(cloth, cloth->Xs, cloth->Vs, cloth->newton_fk, cloth->newton_prev, PETSC_TRUE, DV));
+    ksp_its += cloth->stats.ksp_iterations;
+    its++;
+    /* try prev + alpha (solution - prev), alpha = 1, 1/2, ...: DV holds alpha times the correction between trials */
+    PetscCall(VecAXPY(DV, -1.0, cloth->newton_prev));
+    for (PetscInt k = 0; k <= NEWTON_HALVINGS && !accepted; k++, alpha /= 2) {
+      PetscCall(VecAXPY(DV, 1.0, cloth->newton_prev)); /* prev + alpha * correction */
+      PetscCall(Residual(cloth, DV, &trial));
+      if (trial < (1 - 1e-4 * alpha) * rnorm) accepted = PETSC_TRUE;
+      else {
+        PetscCall(VecAXPY(DV, -1.0, cloth->newton_prev));
+        PetscCall(VecScale(DV, 0.5));
+      }
+    }
+    if (!accepted) {
+      /* no step along this direction lowers |R|: stay at the last iterate */
+      PetscCall(VecCopy(cloth->newton_prev, DV));
+      break;
+    }
+    rnorm = trial;
+  }
+  cloth->stats.ksp_iterations    = ksp_its;
+  cloth->stats.newton_iterations = its;
+  cloth->stats.newton_residual   = ref > 0 ? rnorm / ref : rnorm;
+  PetscCall(PetscLogEventEnd(CLOTH_Newton, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
