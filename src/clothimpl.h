@@ -227,6 +227,8 @@ PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscRe
 PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsHaveColliders(Cloth, PetscBool *);
+PETSC_INTERN void           ClothEffectsClearance(Cloth, const PetscReal[3], PetscReal *, PetscReal[3], PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsTestJacobian(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsWriteShapes(Cloth, PetscErrorCode (*)(Cloth, const char *, const void *, void *), void *);
 PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);

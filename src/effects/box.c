@@ -7,38 +7,40 @@ typedef struct {
   ClothContact contact;
 } Box;
 
-static PetscErrorCode Constrain_Box(ClothEffect e, Cloth cloth, PetscReal *x, PetscReal *v)
+/* Outside the box grown by the thickness: the distance to it, along the direction from its
+   nearest point. Inside: minus the depth below the nearest face, along that face's normal. */
+static void Clearance_Box(ClothEffect e, const PetscReal x[3], PetscReal *d, PetscReal n[3])
 {
   const Box      *box = (Box *)e->ctx;
   const PetscReal t   = box->contact.thickness;
+  PetscReal       out[3], dist2 = 0, depth = PETSC_MAX_REAL;
+  PetscInt        axis = 0, side = 0;
 
-  PetscFunctionBegin;
-  for (PetscInt l = 0; l < cloth->nlocal; l++) {
-    PetscReal depth = PETSC_MAX_REAL, n[3] = {0, 0, 0};
-    PetscInt  axis = -1, side = 0;
-    PetscBool inside = PETSC_TRUE;
+  for (PetscInt k = 0; k < 3; k++) {
+    const PetscReal below = x[k] - (box->lo[k] - t), above = (box->hi[k] + t) - x[k];
 
-    if (cloth->pinned[l]) continue;
-    for (PetscInt k = 0; k < 3 && inside; k++) {
-      const PetscReal below = x[3 * l + k] - (box->lo[k] - t), above = (box->hi[k] + t) - x[3 * l + k];
-
-      inside = (PetscBool)(below > 0 && above > 0);
-      if (below < depth) {
-        depth = below;
-        axis  = k;
-        side  = -1;
-      }
-      if (above < depth) {
-        depth = above;
-        axis  = k;
-        side  = 1;
-      }
+    out[k] = below < 0 ? below : (above < 0 ? -above : 0);
+    dist2 += out[k] * out[k];
+    if (below < depth) {
+      depth = below;
+      axis  = k;
+      side  = -1;
     }
-    if (!inside) continue;
-    n[axis] = side;
-    ClothContactResolve(&box->contact, cloth->dt, depth, n, &x[3 * l], &v[3 * l]);
+    if (above < depth) {
+      depth = above;
+      axis  = k;
+      side  = 1;
+    }
   }
-  PetscFunctionReturn(0);
+  if (dist2 > 0) {
+    const PetscReal dist = PetscSqrtReal(dist2);
+
+    *d = dist;
+    for (PetscInt k = 0; k < 3; k++) n[k] = out[k] / dist;
+    return;
+  }
+  *d = -depth;
+  for (PetscInt k = 0; k < 3; k++) n[k] = k == axis ? side : 0;
 }
 
 /* a mesh of its 8 corners (corner k has bit 0, 1, 2 of k for x, y, z at hi) and 6 quad faces */
@@ -86,7 +88,8 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   PetscCheck(!set_hi || m == 3, comm, PETSC_ERR_USER_INPUT, "-hc_box_max takes 3 values x,y,z, not %" PetscInt_FMT, m);
   for (PetscInt k = 0; k < 3; k++) PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT, "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k], (double)box->hi[k]);
   e->ctx       = box;
-  e->constrain = Constrain_Box;
+  e->clearance = Clearance_Box;
+  e->friction  = box->contact.friction;
   e->shape     = Shape_Box;
   PetscFunctionReturn(0);
 }

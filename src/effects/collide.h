@@ -14,7 +14,7 @@ typedef struct {
 } ClothContact;
 
 /* depth > 0: the particle is that far inside the surface, along the unit outward normal n */
-static inline void ClothContactResolve(const ClothContact *contact, PetscReal h, PetscReal depth, const PetscReal n[3], PetscReal x[3], PetscReal v[3])
+static inline void ClothContactResolve(PetscReal friction, PetscReal h, PetscReal depth, const PetscReal n[3], PetscReal x[3], PetscReal v[3])
 {
   PetscReal vn, vt[3], speed;
 
@@ -25,7 +25,7 @@ static inline void ClothContactResolve(const ClothContact *contact, PetscReal h,
   for (PetscInt k = 0; k < 3; k++) vt[k] = v[k] - vn * n[k];
   speed = PetscSqrtReal(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
   for (PetscInt k = 0; k < 3; k++) {
-    const PetscReal vnew = speed > -contact->friction * vn ? vt[k] * (1 + contact->friction * vn / speed) : 0;
+    const PetscReal vnew = speed > -friction * vn ? vt[k] * (1 + friction * vn / speed) : 0;
 
     x[k] += h * (vnew - vt[k]);
     v[k] = vnew;

@@ -25,8 +25,10 @@ struct _ClothEffect {
   /* d f_i/d x_i and d f_i/d v_i of each owned particle, 9 values each, added to Jx and Jv, for the
      implicit rows (NULL: the effect is always explicit) */
   PetscErrorCode (*addjacobian)(ClothEffect, Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
-  /* after the update: move owned particles out of the effect (colliders), x and v owned only */
-  PetscErrorCode (*constrain)(ClothEffect, Cloth, PetscReal *, PetscReal *);
+  /* a collider: the signed clearance of a point beyond its surface and thickness (negative:
+     inside) and the unit outward normal there, the direction to push along (NULL: not a collider) */
+  void      (*clearance)(ClothEffect, const PetscReal[3], PetscReal *, PetscReal[3]);
+  PetscReal friction; /* a collider's Coulomb friction coefficient */
   /* a collider's shape for the output (NULL: not a collider) */
   PetscErrorCode (*shape)(ClothEffect, ClothShape *);
   /* this rank's share of the effect's potential energy (NULL: none) */

@@ -1,5 +1,5 @@
 /* The list of effects, built from -hc_effects: exactly the effects the scene names */
-#include "effect.h"
+#include "collide.h"
 
 static const struct {
   const char *name;
@@ -105,21 +105,53 @@ PetscErrorCode ClothEffectsAddJacobian(Cloth cloth, const PetscReal *x, const Pe
   PetscFunctionReturn(0);
 }
 
-/* After the update: the colliders push particles out and take the velocity into them */
+PetscErrorCode ClothEffectsHaveColliders(Cloth cloth, PetscBool *has)
+{
+  PetscFunctionBegin;
+  *has = PETSC_FALSE;
+  for (ClothEffect e = cloth->effects; e; e = e->next) *has = (PetscBool)(*has || e->clearance);
+  PetscFunctionReturn(0);
+}
+
+/* The collider a point is closest to entering: its clearance, normal and friction (d = PETSC_MAX_REAL: no collider) */
+void ClothEffectsClearance(Cloth cloth, const PetscReal x[3], PetscReal *d, PetscReal n[3], PetscReal *friction)
+{
+  *d = PETSC_MAX_REAL;
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    PetscReal de, ne[3];
+
+    if (!e->clearance) continue;
+    e->clearance(e, x, &de, ne);
+    if (de < *d) {
+      *d        = de;
+      *friction = e->friction;
+      for (PetscInt k = 0; k < 3; k++) n[k] = ne[k];
+    }
+  }
+}
+
+/* After the update: each collider in turn pushes the free particles inside it out and takes the
+   velocity into it (collide.h) */
 PetscErrorCode ClothEffectsConstrain(Cloth cloth)
 {
   PetscScalar *x, *v;
-  PetscBool    any = PETSC_FALSE;
+  PetscBool    any;
 
   PetscFunctionBegin;
-  for (ClothEffect e = cloth->effects; e; e = e->next) any = (PetscBool)(any || e->constrain);
+  PetscCall(ClothEffectsHaveColliders(cloth, &any));
   if (!any) PetscFunctionReturn(0);
   PetscCall(VecGetArray(cloth->X, &x));
   PetscCall(VecGetArray(cloth->V, &v));
   for (ClothEffect e = cloth->effects; e; e = e->next) {
-    if (!e->constrain) continue;
+    if (!e->clearance) continue;
     PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
-    PetscCall(e->constrain(e, cloth, x, v));
+    for (PetscInt l = 0; l < cloth->nlocal; l++) {
+      PetscReal d, n[3];
+
+      if (cloth->pinned[l]) continue;
+      e->clearance(e, &x[3 * l], &d, n);
+      if (d < 0) ClothContactResolve(e->friction, cloth->dt, -d, n, &x[3 * l], &v[3 * l]);
+    }
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
   }
   PetscCall(VecRestoreArray(cloth->V, &v));

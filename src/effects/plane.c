@@ -6,19 +6,12 @@ typedef struct {
   ClothContact contact;
 } Plane;
 
-static PetscErrorCode Constrain_Plane(ClothEffect e, Cloth cloth, PetscReal *x, PetscReal *v)
+static void Clearance_Plane(ClothEffect e, const PetscReal x[3], PetscReal *d, PetscReal n[3])
 {
   const Plane *plane = (Plane *)e->ctx;
 
-  PetscFunctionBegin;
-  for (PetscInt l = 0; l < cloth->nlocal; l++) {
-    PetscReal height;
-
-    if (cloth->pinned[l]) continue;
-    height = (x[3 * l] - plane->point[0]) * plane->n[0] + (x[3 * l + 1] - plane->point[1]) * plane->n[1] + (x[3 * l + 2] - plane->point[2]) * plane->n[2];
-    ClothContactResolve(&plane->contact, cloth->dt, plane->contact.thickness - height, plane->n, &x[3 * l], &v[3 * l]);
-  }
-  PetscFunctionReturn(0);
+  *d = (x[0] - plane->point[0]) * plane->n[0] + (x[1] - plane->point[1]) * plane->n[1] + (x[2] - plane->point[2]) * plane->n[2] - plane->contact.thickness;
+  for (PetscInt k = 0; k < 3; k++) n[k] = plane->n[k];
 }
 
 static PetscErrorCode Shape_Plane(ClothEffect e, ClothShape *shape)
@@ -65,7 +58,8 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
     plane->n[k] /= len;
   }
   e->ctx       = plane;
-  e->constrain = Constrain_Plane;
+  e->clearance = Clearance_Plane;
+  e->friction  = plane->contact.friction;
   e->shape     = Shape_Plane;
   PetscFunctionReturn(0);
 }

@@ -6,23 +6,15 @@ typedef struct {
   ClothContact contact;
 } Sphere;
 
-static PetscErrorCode Constrain_Sphere(ClothEffect e, Cloth cloth, PetscReal *x, PetscReal *v)
+static void Clearance_Sphere(ClothEffect e, const PetscReal x[3], PetscReal *d, PetscReal n[3])
 {
-  const Sphere *sphere = (Sphere *)e->ctx;
+  const Sphere   *sphere = (Sphere *)e->ctx;
+  const PetscReal r[3]   = {x[0] - sphere->center[0], x[1] - sphere->center[1], x[2] - sphere->center[2]};
+  const PetscReal len    = PetscSqrtReal(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
 
-  PetscFunctionBegin;
-  for (PetscInt l = 0; l < cloth->nlocal; l++) {
-    PetscReal d[3], r, n[3];
-
-    if (cloth->pinned[l]) continue;
-    for (PetscInt k = 0; k < 3; k++) d[k] = x[3 * l + k] - sphere->center[k];
-    r = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (r >= sphere->radius + sphere->contact.thickness) continue;
-    /* at the very centre any direction will do: up */
-    for (PetscInt k = 0; k < 3; k++) n[k] = r > 0 ? d[k] / r : (k == 2);
-    ClothContactResolve(&sphere->contact, cloth->dt, sphere->radius + sphere->contact.thickness - r, n, &x[3 * l], &v[3 * l]);
-  }
-  PetscFunctionReturn(0);
+  *d = len - sphere->radius - sphere->contact.thickness;
+  /* at the very centre any direction will do: up */
+  for (PetscInt k = 0; k < 3; k++) n[k] = len > 0 ? r[k] / len : (k == 2);
 }
 
 static PetscErrorCode Shape_Sphere(ClothEffect e, ClothShape *shape)
@@ -63,7 +55,8 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   for (PetscInt k = 0; k < 3; k++) PetscCheck(!PetscIsInfOrNanReal(sphere->center[k]), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_center: component %" PetscInt_FMT " is not finite", k);
   PetscCheck(sphere->radius > 0 && !PetscIsInfOrNanReal(sphere->radius), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_radius must be finite and positive, not %g", (double)sphere->radius);
   e->ctx       = sphere;
-  e->constrain = Constrain_Sphere;
+  e->clearance = Clearance_Sphere;
+  e->friction  = sphere->contact.friction;
   e->shape     = Shape_Sphere;
   PetscFunctionReturn(0);
 }
