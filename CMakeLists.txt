@@ -18,7 +18,7 @@ find_library(METIS_LIBRARY metis REQUIRED)
 
 add_library(hycloth SHARED
   src/cloth.c src/accessors.c src/grid.c src/obj.c src/springs.c src/forces.c src/criterion.c
-  src/step.c src/rk4.c src/system.c src/newton.c src/partition.c src/distribute.c src/subregion_solve.c src/aijfill.c src/material.c src/blowup.c src/output.c src/h5io.c src/checkpoint.c src/scene.c
+  src/step.c src/rk4.c src/system.c src/newton.c src/contact.c src/partition.c src/distribute.c src/subregion_solve.c src/aijfill.c src/material.c src/blowup.c src/output.c src/h5io.c src/checkpoint.c src/scene.c
   src/effects/effects.c src/effects/gravity.c src/effects/drag.c src/effects/wind.c
   src/effects/contact.c src/effects/plane.c src/effects/sphere.c src/effects/box.c)
 target_include_directories(hycloth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src PRIVATE ${METIS_INCLUDE_DIR})

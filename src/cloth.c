@@ -76,6 +76,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->explicit_guess  = PETSC_TRUE;
   c->newton_its      = 1;
   c->newton_rtol     = 1e-4;
+  c->contact_solve   = PETSC_TRUE;
   c->aij_fill        = PETSC_TRUE;
   c->blowup_factor   = 10;
   c->reverse_forces  = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
@@ -164,6 +165,13 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCheck(cloth->newton_its >= 1, comm, PETSC_ERR_USER_INPUT, "-hc_newton_its must be at least 1, not %" PetscInt_FMT, cloth->newton_its);
   PetscCall(PetscOptionsReal("-hc_newton_rtol", "Newton iterations stop when the backward Euler residual is below this fraction of |h f| + |M v|", "", cloth->newton_rtol, &cloth->newton_rtol, NULL));
   PetscCall(CheckPositive(comm, "-hc_newton_rtol", cloth->newton_rtol, PETSC_TRUE));
+  {
+    const char *const modes[] = {"project", "solve"};
+    PetscInt          mode    = cloth->contact_solve;
+
+    PetscCall(PetscOptionsEList("-hc_contact", "Colliders with implicit or hybrid: solve (particles the step would take inside are held on the surface within the implicit solve) or project (pushed out after the step)", "", modes, 2, modes[mode], &mode, NULL));
+    cloth->contact_solve = (PetscBool)mode;
+  }
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
   PetscCall(PetscOptionsBool("-hc_progress", "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)", "", cloth->progress, &cloth->progress, NULL));
@@ -259,6 +267,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   for (PetscInt l = 0; l < cloth->nlocal; l++) cloth->kappa[l] = 0;
   for (PetscInt s = 0; s < cloth->springs.n; s++) cloth->implicit_prev[s] = PETSC_FALSE;
   if (cloth->integrator == CLOTH_IMPLICIT || cloth->integrator == CLOTH_HYBRID) PetscCall(ClothSystemCreateKSP(cloth));
+  PetscCall(ClothContactSetUp(cloth));
   /* rank 0 keeps the whole mesh for the output file */
   if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
@@ -292,6 +301,7 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->stats.ksp_reason         = KSP_CONVERGED_ITERATING;
   cloth->stats.newton_iterations  = 0;
   cloth->stats.newton_residual    = 0;
+  cloth->stats.contacts           = 0;
   if (cloth->integrator == CLOTH_RK4) PetscCall(ClothStepRK4(cloth));
   else PetscCall(ClothStepEuler(cloth));
   PetscCall(ClothEffectsConstrain(cloth));
@@ -463,6 +473,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(VecDestroy(&c->newton_fi0));
   PetscCall(VecDestroy(&c->newton_fk));
   PetscCall(VecDestroy(&c->newton_prev));
+  PetscCall(ClothContactDestroy(c));
   PetscCall(VecDestroy(&c->label));
   PetscCall(VecDestroy(&c->natural));
   PetscCall(VecScatterDestroy(&c->to_natural));

@@ -95,6 +95,7 @@ struct _p_Cloth {
   PetscBool           explicit_guess; /* dv0 = h M^-1 f, as in the paper */
   PetscInt            newton_its;     /* linearisations per step: 1 is the paper's (newton.c) */
   PetscReal           newton_rtol;
+  PetscBool           contact_solve;  /* -hc_contact solve: colliders inside the implicit solve (contact.c) */
   char                pin_names[PETSC_MAX_PATH_LEN];
   PetscInt           *pin_indices, npin_indices;
 
@@ -141,6 +142,11 @@ struct _p_Cloth {
   Vec        b, dv, r;
   KSP        ksp;
   Vec        newton_fi0, newton_fk, newton_prev; /* newton.c */
+  /* this step's contact constraints (contact.c): for owned + ghosts the kind (0 none, 1 sliding,
+     2 sticking), the surface's normal and the prescribed part z of dv; for owned the normal speed
+     taken away and the friction; the global count */
+  PetscReal *contact_kind, *contact_normal, *contact_dv, *contact_removed, *contact_friction;
+  PetscInt   ncontacts;
   PetscBool  pattern_changed;
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
   PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
@@ -214,6 +220,16 @@ PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothSubregionSolve(Cloth);
 PETSC_INTERN PetscErrorCode ClothSubregionSolveDestroy(Cloth);
+
+/* contact inside the implicit solve (contact.c) */
+PETSC_INTERN PetscErrorCode ClothContactSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothContactDestroy(Cloth);
+PETSC_INTERN PetscErrorCode ClothContactReset(Cloth);
+PETSC_INTERN PetscErrorCode ClothContactDetect(Cloth, Vec, PetscBool *);
+PETSC_INTERN PetscErrorCode ClothContactFilter(Cloth, PetscScalar *, PetscScalar *, PetscInt);
+PETSC_INTERN void           ClothContactProject(Cloth, PetscInt, PetscReal[3]);
+PETSC_INTERN PetscErrorCode ClothContactEnforce(Cloth, Vec);
+PETSC_INTERN PetscErrorCode ClothContactFriction(Cloth, PetscScalar *);
 
 /* integrators (step.c, rk4.c) */
 PETSC_INTERN PetscErrorCode ClothStepEuler(Cloth);

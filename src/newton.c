@@ -48,13 +48,16 @@ static PetscErrorCode Residual(Cloth cloth, Vec DV, PetscReal *rnorm)
   PetscCall(VecGetArrayRead(cloth->Kx, &fi));
   PetscCall(VecGetArrayRead(DV, &dv));
   PetscCall(VecGetArray(cloth->newton_fk, &fk));
-  for (PetscInt l = 0; l < cloth->nlocal; l++)
-    for (PetscInt c = 0; c < 3; c++) {
-      const PetscInt i = 3 * l + c;
+  for (PetscInt i = 0; i < 3 * cloth->nlocal; i++) fk[i] = f0[i] - fi0[i] + fi[i];
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    PetscReal r[3];
 
-      fk[i] = f0[i] - fi0[i] + fi[i];
-      if (cloth->row[l] >= 0) local += PetscSqr(cloth->mass[l] * dv[i] - h * fk[i]);
-    }
+    if (cloth->row[l] < 0) continue;
+    for (PetscInt c = 0; c < 3; c++) r[c] = cloth->mass[l] * dv[3 * l + c] - h * fk[3 * l + c];
+    /* along a contact's normal dv is prescribed: the residual there is the contact's force */
+    ClothContactProject(cloth, l, r);
+    local += r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  }
   PetscCall(VecRestoreArray(cloth->newton_fk, &fk));
   PetscCall(VecRestoreArrayRead(DV, &dv));
   PetscCall(VecRestoreArrayRead(cloth->Kx, &fi));

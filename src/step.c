@@ -3,6 +3,34 @@
    symplectic Euler, v' = v + h f/m, x' = x + h v'. */
 #include "clothimpl.h"
 
+/* At most this many solves per step with -hc_contact solve: each constrains the particles the last
+   one took into a collider (contact.c); what the last one still takes in, the projection after the
+   step pushes out */
+#define CONTACT_ROUNDS 4
+
+/* The implicit rows' dv into DV: the paper's solve, the Newton iterations asked for, and again for
+   each round of new contacts. The stats count the iterations of every solve. */
+static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV)
+{
+  PetscInt  its = 0, newton = 0;
+  PetscBool added = PETSC_TRUE;
+
+  PetscFunctionBegin;
+  PetscCall(ClothContactReset(cloth));
+  for (PetscInt round = 0; round < CONTACT_ROUNDS; round++) {
+    if (round) PetscCall(ClothContactDetect(cloth, DV, &added));
+    if (!added) break;
+    PetscCall(ClothSystemSolve(cloth, DV));
+    PetscCall(ClothNewtonIterate(cloth, DV));
+    its += cloth->stats.ksp_iterations;
+    newton += cloth->stats.newton_iterations;
+  }
+  cloth->stats.ksp_iterations    = its;
+  cloth->stats.newton_iterations = newton;
+  cloth->stats.contacts          = cloth->ncontacts;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothStepEuler(Cloth cloth)
 {
   const PetscReal    h = cloth->dt;
@@ -29,10 +57,7 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   cloth->stats.implicit_particles = total[0];
   /* the subregions first: a local solve needs to know which of them cross ranks */
   if (total[0]) PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
-  if (total[1]) {
-    PetscCall(ClothSystemSolve(cloth, cloth->Kv));
-    PetscCall(ClothNewtonIterate(cloth, cloth->Kv));
-  }
+  if (total[1]) PetscCall(SolveWithContact(cloth, cloth->Kv));
 
   PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));
   PetscCall(VecGetArray(cloth->X, &x));
@@ -44,6 +69,7 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
       x[3 * l + c] += h * v[3 * l + c];
     }
   }
+  PetscCall(ClothContactFriction(cloth, v));
   PetscCall(VecRestoreArray(cloth->V, &v));
   PetscCall(VecRestoreArray(cloth->X, &x));
   PetscCall(VecRestoreArrayRead(cloth->Kv, (const PetscScalar **)&dv));

@@ -252,6 +252,7 @@ static PetscErrorCode Assemble(Cloth cloth, Vec X, Vec V, const PetscScalar *f, 
         for (PetscInt j = 0; j < 3; j++) b[3 * (cloth->row[p] - rstart) + i] += sign * (wx * h * h * Jx[3 * i + j] + wv * h * Jv[3 * i + j]) * dw[j];
     }
   }
+  if (cloth->ncontacts) PetscCall(ClothContactFilter(cloth, val, b, rstart));
   PetscCall(VecRestoreArray(cloth->b, &b));
   PetscCall(VecRestoreArrayRead(Wl, &w));
   PetscCall(VecRestoreArrayRead(Vl, &v));
@@ -339,6 +340,7 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
       for (PetscInt c = 0; c < 3; c++) dvel[3 * l + c] = sol[3 * (cloth->row[l] - rstart) + c];
   PetscCall(VecRestoreArrayRead(cloth->dv, &sol));
   PetscCall(VecRestoreArray(DV, &dvel));
+  PetscCall(ClothContactEnforce(cloth, DV));
   PetscFunctionReturn(0);
 }
 

@@ -52,9 +52,12 @@ def test_cloth_comes_to_rest_on_the_ground(tmp_path, ranks):
     assert min(x[:, 2].min() for x in frames(f)) >= -0.095 - 1e-12  # never below the thickness
 
 
+@pytest.mark.parametrize("contact", ["solve", "project"])
 @pytest.mark.parametrize("mu, slides", [(0.2, True), (0.5, False)])
-def test_coulomb_friction_on_an_incline(tmp_path, mu, slides):
-    # tilting gravity by 15 degrees over a level ground is the same as an incline: tan 15 = 0.268
+def test_coulomb_friction_on_an_incline(tmp_path, mu, slides, contact):
+    # tilting gravity by 15 degrees over a level ground is the same as an incline: tan 15 = 0.268;
+    # in the solve (src/contact.c) the particles slide, or stick as a constraint; projected, friction
+    # acts after the step
     theta = math.radians(15)
     g = 9.81
     gravity = f"{g * math.sin(theta)},0,{-g * math.cos(theta)}"
@@ -63,9 +66,10 @@ def test_coulomb_friction_on_an_incline(tmp_path, mu, slides):
                                           "-hc_plane_friction", str(mu), "-hc_pins", "none", "-hc_orientation", "horizontal",
                                           "-hc_nx", "3", "-hc_ny", "3", "-hc_width", "0.1", "-hc_height", "0.1", "-hc_ks", "500",
                                           "-hc_kc", "500", "-hc_dt", str(dt), "-hc_steps", str(steps), "-hc_output_every", str(steps),
-                                          "-hc_integrator", "implicit"])
+                                          "-hc_integrator", "implicit", "-hc_contact", contact])
     travel = (f[f"steps/{steps:06d}/position"][:, 0] - f["steps/000000/position"][:, 0]).mean()
     t = steps * dt
+    assert (f["stats"]["contacts"][-1] == 9) == (contact == "solve")
     if slides:
         expected = 0.5 * g * (math.sin(theta) - mu * math.cos(theta)) * t * t
         assert travel == pytest.approx(expected, rel=0.02)

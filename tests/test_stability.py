@@ -45,7 +45,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 import stability_map as sm  # noqa: E402
 
 H = 1 / 30
-ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
+ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
 DRIVER = Path(__file__).resolve().parent / "stability_driver.py"
 
 # Newton iterations on backward Euler (src/newton.c) for the steps that move the cloth by about its
@@ -58,6 +58,8 @@ INTEGRATOR_ARGS = {
     "hybrid-sor-warn": ["-hc_integrator", "hybrid", "-hc_ksp_fail", "warn"],
     "implicit-newton": ["-hc_integrator", "implicit"] + NEWTON,
     "hybrid-newton": ["-hc_integrator", "hybrid"] + sm.HYBRID_CG + NEWTON,
+    "implicit-project": ["-hc_integrator", "implicit", "-hc_contact", "project"],
+    "hybrid-project": ["-hc_integrator", "hybrid", "-hc_contact", "project"] + sm.HYBRID_CG,
     "explicit": ["-hc_integrator", "explicit"],
     "explicit-safe": ["-hc_integrator", "explicit"],
     "rk4": ["-hc_integrator", "rk4"],
@@ -254,17 +256,18 @@ CASES = [
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 2] + SPHERE,
          {"implicit": "stable", "hybrid": "stable"}, strain="energy", clearance=sphere_and_floor),
     Case("impact_sphere_h30", "The same drop at h = 1/30 s (7 cm per step at contact, most of the spacing).",
-         "bounded: not the energy bound, since the post-step projection out of the ball gains energy here (finding 2); no particle inside the ball or the floor.",
+         "stable with the contact inside the solve (the default -hc_contact solve), strain within the energy bound; bounded with -hc_contact project, whose projection out of the ball after the step gains energy here (finding 2); no particle inside the ball or the floor either way.",
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", H, "-hc_steps", 30, "-hc_output_every", 1] + SPHERE,
-         {"implicit": "bounded", "hybrid": "bounded"}, clearance=sphere_and_floor),
+         {"implicit": "stable", "hybrid": "stable", "implicit-project": "bounded", "hybrid-project": "bounded"}, strain="energy", clearance=sphere_and_floor),
     Case("impact_box", "A flat free 10x10 cloth under 100 m/s^2 gravity hitting a table (a box) 0.5 m below at 10 m/s, a floor below, 0.6 s at h = 1e-3 s (1 cm per step).",
          "stable; no particle inside the table or the floor; strain within the energy bound.",
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", 1e-3, "-hc_steps", 600, "-hc_output_every", 20] + BOX,
          {"implicit": "stable", "hybrid": "stable"}, strain="energy", clearance=box_and_floor),
-    Case("impact_box_h30", "The same impact at h = 1/30 s (33 cm per step, most of the table's height).",
-         "bounded: not the energy bound (finding 2); no particle inside the table or the floor.",
+    Case("impact_box_h30", "The same impact at h = 1/30 s (33 cm per step, most of the table's height): the cloth beyond the table's edge falls 33 cm in the step its middle stops, across the springs over the edge (finding 5).",
+         "stable with the contact in the solve and -hc_newton_its 20, strain within the energy bound; bounded with the paper's single linearisation, and with -hc_contact project (finding 2); no particle inside the table or the floor either way.",
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", H, "-hc_steps", 18, "-hc_output_every", 1] + BOX,
-         {"implicit": "bounded", "hybrid": "bounded"}, clearance=box_and_floor),
+         {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable", "implicit-project": "bounded"},
+         strain="energy", clearance=box_and_floor),
     Case("long_rest", "An 8x8 damped drape (k_s 200, k_c 2000, k_d 0.05) hanging from its corners for 10,000 steps of 1/30 s (333 s).",
          "stable; strain <= 2; from step 5000 to 10000 the energy never rises by more than 1e-10 S, no particle moves more than 1e-9 m, and the kinetic energy ends below 1e-12 S.",
          ["-hc_nx", 8, "-hc_ny", 8, "-hc_ks", 200, "-hc_kc", 2000, "-hc_kd", 0.05, "-hc_dt", H, "-hc_steps", 10000, "-hc_output_every", 1000],

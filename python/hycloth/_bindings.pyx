@@ -51,6 +51,7 @@ cdef extern from "hycloth.h" nogil:
         int       ksp_reason
         PetscInt  newton_iterations
         PetscReal newton_residual
+        PetscInt  contacts
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)

@@ -150,7 +150,8 @@ PetscErrorCode ClothEffectsConstrain(Cloth cloth)
 
       if (cloth->pinned[l]) continue;
       e->clearance(e, &x[3 * l], &d, n);
-      if (d < 0) ClothContactResolve(e->friction, cloth->dt, -d, n, &x[3 * l], &v[3 * l]);
+      /* a particle the solve held (contact.c) has had its friction */
+      if (d < 0) ClothContactResolve(cloth->contact_kind && cloth->contact_kind[l] ? 0 : e->friction, cloth->dt, -d, n, &x[3 * l], &v[3 * l]);
     }
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
   }
