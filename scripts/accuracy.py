@@ -101,6 +101,10 @@ def tiny_plan(args):
                 order_reference_dt=5e-5)
 
 
+# the paper's SOR, measured as it is: a solve it cannot converge is counted, not taken on by CG
+SOR_ALONE = ["-hc_ksp_fallback", "none"]
+
+
 def sweep_configs(plan):
     """The configurations of the sweep but explicit and rk4 (those stop at their stability limit)."""
     configs = []
@@ -110,7 +114,7 @@ def sweep_configs(plan):
         configs += [Config("hybrid+SOR sweeps", "hybrid", dt, sor_sweeps(k, w), {"sweeps": k, "omega": w})
                     for k in sweeps for w in omegas]
     for dt in plan.implicit_dts:
-        configs.append(Config("hybrid+SOR rtol", "hybrid", dt, ["-ksp_rtol", 1e-6], {"rtol": 1e-6}))
+        configs.append(Config("hybrid+SOR rtol", "hybrid", dt, SOR_ALONE + ["-ksp_rtol", 1e-6], {"rtol": 1e-6}))
         configs.append(Config("hybrid+CG", "hybrid", dt, ["-ksp_type", "cg", "-ksp_rtol", 1e-6], {"rtol": 1e-6}))
     return configs
 
@@ -169,7 +173,7 @@ def sweep_study(plan, work):
 
 
 FIG2_METHODS = [Config("rk4", "rk4", 0), Config("explicit", "explicit", 0), Config("implicit+CG", "implicit", 0),
-                Config("hybrid+SOR rtol", "hybrid", 0, [], {"rtol": 1e-6}),
+                Config("hybrid+SOR rtol", "hybrid", 0, SOR_ALONE, {"rtol": 1e-6}),
                 Config("hybrid+SOR sweeps", "hybrid", 0, sor_sweeps(4, 1.0), {"sweeps": 4, "omega": 1.0})]
 
 

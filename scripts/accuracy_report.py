@@ -114,7 +114,7 @@ issue's questions, each with its numbers.
   {', '.join(f'{d:g}' for d in plan.implicit_dts)} s; `hybrid` + Richardson/SOR with a fixed number of
   sweeps (`-ksp_norm_type none -ksp_max_it k`, `-pc_sor_omega w`) for k in {plan.sweeps} and w in
   {plan.omegas} at {plan.sor_dt:g} s, and k in {plan.side_sweeps}, w in {plan.side_omegas} at
-  {', '.join(f'{d:g}' for d in plan.side_dts) or 'no other step'} s; `hybrid` + SOR to `-ksp_rtol 1e-6` (the default solver) and `hybrid` + CG
+  {', '.join(f'{d:g}' for d in plan.side_dts) or 'no other step'} s; `hybrid` + SOR to `-ksp_rtol 1e-6` (the default solver, without its CG fallback: `-hc_ksp_fallback none`) and `hybrid` + CG
   (symmetric SOR preconditioner, rtol 1e-6) at {', '.join(f'{d:g}' for d in plan.implicit_dts)} s.
 
 ## The reference and its convergence

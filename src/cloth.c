@@ -159,6 +159,13 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   }
   PetscCall(PetscOptionsEList("-hc_ksp_fail", "When the linear solve fails: stop with an error, or warn and go on", "", ClothKSPFail, 2, ClothKSPFail[fail], &fail, NULL));
   cloth->ksp_fail_error = (PetscBool)fail;
+  {
+    const char *const modes[] = {"none", "cg"};
+    PetscInt          mode    = cloth->integrator == CLOTH_HYBRID;
+
+    PetscCall(PetscOptionsEList("-hc_ksp_fallback", "A linear solve that fails is taken on by CG with symmetric SOR (cg, the hybrid's default) or not (none, the implicit's)", "", modes, 2, modes[mode], &mode, NULL));
+    cloth->ksp_fallback = (PetscBool)mode;
+  }
   PetscCall(PetscOptionsEList("-hc_initial_guess", "Initial guess of the linear solve: explicit (h M^-1 f, the paper's) or zero", "", ClothGuess, 2, ClothGuess[guess], &guess, NULL));
   cloth->explicit_guess = (PetscBool)guess;
   PetscCall(PetscOptionsInt("-hc_newton_its", "Linearisations of each implicit step: 1 is the paper's semi-implicit step; more are Newton iterations on backward Euler (docs/stability.md)", "", cloth->newton_its, &cloth->newton_its, NULL));
@@ -302,6 +309,7 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->stats.newton_iterations  = 0;
   cloth->stats.newton_residual    = 0;
   cloth->stats.contacts           = 0;
+  cloth->stats.ksp_fallbacks      = 0;
   if (cloth->integrator == CLOTH_RK4) PetscCall(ClothStepRK4(cloth));
   else PetscCall(ClothStepEuler(cloth));
   PetscCall(ClothEffectsConstrain(cloth));
@@ -473,6 +481,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(VecDestroy(&c->newton_fi0));
   PetscCall(VecDestroy(&c->newton_fk));
   PetscCall(VecDestroy(&c->newton_prev));
+  PetscCall(KSPDestroy(&c->ksp_fallback_ksp));
   PetscCall(ClothContactDestroy(c));
   PetscCall(VecDestroy(&c->label));
   PetscCall(VecDestroy(&c->natural));

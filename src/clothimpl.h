@@ -96,6 +96,7 @@ struct _p_Cloth {
   PetscInt            newton_its;     /* linearisations per step: 1 is the paper's (newton.c) */
   PetscReal           newton_rtol;
   PetscBool           contact_solve;  /* -hc_contact solve: colliders inside the implicit solve (contact.c) */
+  PetscBool           ksp_fallback;   /* -hc_ksp_fallback cg: a failed solve goes on by CG (system.c) */
   char                pin_names[PETSC_MAX_PATH_LEN];
   PetscInt           *pin_indices, npin_indices;
 
@@ -142,6 +143,7 @@ struct _p_Cloth {
   Vec        b, dv, r;
   KSP        ksp;
   Vec        newton_fi0, newton_fk, newton_prev; /* newton.c */
+  KSP        ksp_fallback_ksp;
   /* this step's contact constraints (contact.c): for owned + ghosts the kind (0 none, 1 sliding,
      2 sticking), the surface's normal and the prescribed part z of dv; for owned the normal speed
      taken away and the friction; the global count */

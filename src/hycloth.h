@@ -44,6 +44,7 @@ typedef struct {
   PetscInt           newton_iterations; /* linearisations of the step: 1, the paper's, or more with -hc_newton_its */
   PetscReal          newton_residual;   /* |R| / (|h f| + |M v|) of the backward Euler residual after them (0: not measured) */
   PetscInt           contacts;          /* particles held on a collider inside the solve (-hc_contact solve) */
+  PetscInt           ksp_fallbacks;     /* solves of the step that failed and were taken on by CG (-hc_ksp_fallback) */
   PetscReal          wall_seconds; /* wall time of this step */
 } ClothStats;
 

@@ -19,7 +19,7 @@ typedef struct {
   double time, kinetic_energy, potential_energy;
   int    implicit_particles, subregions, largest_subregion, crossing_subregions, ksp_iterations;
   double ksp_residual;
-  int    ksp_reason, newton_iterations, contacts;
+  int    ksp_reason, newton_iterations, contacts, ksp_fallbacks;
   double newton_residual, wall_seconds;
 } StatsRow;
 
@@ -133,6 +133,7 @@ static hid_t StatsType(void)
   STATS_FIELD(newton_iterations, H5T_NATIVE_INT);
   STATS_FIELD(newton_residual, H5T_NATIVE_DOUBLE);
   STATS_FIELD(contacts, H5T_NATIVE_INT);
+  STATS_FIELD(ksp_fallbacks, H5T_NATIVE_INT);
   STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
 #undef STATS_FIELD
   return type;
@@ -350,6 +351,7 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->newton_iterations  = (int)s->newton_iterations;
   row->newton_residual    = s->newton_residual;
   row->contacts           = (int)s->contacts;
+  row->ksp_fallbacks      = (int)s->ksp_fallbacks;
   row->wall_seconds       = s->wall_seconds;
   PetscFunctionReturn(0);
 }

@@ -285,6 +285,41 @@ static PetscErrorCode ResidualNorm(Cloth cloth, PetscReal *rnorm)
   PetscFunctionReturn(0);
 }
 
+/* -hc_ksp_fallback cg: a solve that failed (the hybrid's Richardson + SOR cannot converge once
+   h^2 k / m is in the thousands, docs/stability.md, finding 1) is taken on from its last iterate by
+   CG with symmetric SOR on the whole system, to the main KSP's rtol in the true residual. Its
+   options prefix is hc_fallback_ (-hc_fallback_ksp_max_it, ...). The first fallback of a run says
+   so on stdout, once. */
+static PetscErrorCode SolveFallback(Cloth cloth, KSPConvergedReason *reason)
+{
+  PetscReal rtol, abstol;
+  PetscInt  its;
+  PC        pc;
+
+  PetscFunctionBegin;
+  if (!cloth->ksp_fallback_ksp) {
+    PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->ksp_fallback_ksp));
+    PetscCall(KSPSetOptionsPrefix(cloth->ksp_fallback_ksp, "hc_fallback_"));
+    PetscCall(KSPSetType(cloth->ksp_fallback_ksp, KSPCG));
+    PetscCall(KSPGetPC(cloth->ksp_fallback_ksp, &pc));
+    PetscCall(PCSetType(pc, PCSOR));
+    PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_SYMMETRIC_SWEEP));
+    PetscCall(KSPGetTolerances(cloth->ksp, &rtol, &abstol, NULL, NULL));
+    PetscCall(KSPSetTolerances(cloth->ksp_fallback_ksp, rtol, abstol, PETSC_DEFAULT, 10000));
+    PetscCall(KSPSetNormType(cloth->ksp_fallback_ksp, KSP_NORM_UNPRECONDITIONED));
+    PetscCall(KSPSetInitialGuessNonzero(cloth->ksp_fallback_ksp, PETSC_TRUE));
+    PetscCall(KSPSetFromOptions(cloth->ksp_fallback_ksp));
+    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "NOTE: step %" PetscInt_FMT " (t = %g): the linear solve did not converge (%s after %" PetscInt_FMT " iterations); CG with symmetric SOR takes it on (-hc_ksp_fallback cg), here and in every step it happens again (stats ksp_fallbacks). For such a scene -ksp_type cg saves the failed iterations\n", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[*reason], cloth->stats.ksp_iterations));
+  }
+  PetscCall(KSPSetOperators(cloth->ksp_fallback_ksp, cloth->A, cloth->A));
+  PetscCall(KSPSolve(cloth->ksp_fallback_ksp, cloth->b, cloth->dv));
+  PetscCall(KSPGetIterationNumber(cloth->ksp_fallback_ksp, &its));
+  PetscCall(KSPGetConvergedReason(cloth->ksp_fallback_ksp, reason));
+  cloth->stats.ksp_iterations += its;
+  cloth->stats.ksp_fallbacks++;
+  PetscFunctionReturn(0);
+}
+
 /* Solve for the implicit particles' dv, the system linearised at (X, V) with forces F there (see
    Assemble for W and newton). DV holds, on owned particles, the initial guess on entry (the explicit
    update h f/m, the paper's, or a Newton iterate) and the solution on the implicit rows on exit. */
@@ -325,13 +360,14 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
     PetscCall(KSPGetIterationNumber(cloth->ksp, &cloth->stats.ksp_iterations));
     PetscCall(KSPGetConvergedReason(cloth->ksp, &reason));
   }
+  if (reason < 0 && cloth->ksp_fallback) PetscCall(SolveFallback(cloth, &reason));
   /* the true residual, whatever norm the KSP used (none, for fixed SOR sweeps) */
   PetscCall(ResidualNorm(cloth, &rnorm));
   PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
   cloth->stats.ksp_reason   = reason;
   cloth->stats.ksp_residual = bnorm > 0 ? rnorm / bnorm : rnorm;
   if (reason < 0) {
-    PetscCheck(!cloth->ksp_fail_error, PetscObjectComm((PetscObject)cloth), PETSC_ERR_NOT_CONVERGED, "Step %" PetscInt_FMT " (t = %g): the linear solve failed, %s after %" PetscInt_FMT " iterations, relative residual %g. Raise -ksp_max_it, change -ksp_type/-pc_type, lower -hc_dt, or pass -hc_ksp_fail warn to go on", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[reason], cloth->stats.ksp_iterations, (double)cloth->stats.ksp_residual);
+    PetscCheck(!cloth->ksp_fail_error, PetscObjectComm((PetscObject)cloth), PETSC_ERR_NOT_CONVERGED, "Step %" PetscInt_FMT " (t = %g): the linear solve failed, %s after %" PetscInt_FMT " iterations, relative residual %g%s. Raise -ksp_max_it, change -ksp_type/-pc_type, lower -hc_dt, or pass -hc_ksp_fail warn to go on", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[reason], cloth->stats.ksp_iterations, (double)cloth->stats.ksp_residual, cloth->ksp_fallback ? " (with the CG fallback)" : "");
     PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: step %" PetscInt_FMT " (t = %g): linear solve %s after %" PetscInt_FMT " iterations, relative residual %g; going on (-hc_ksp_fail warn)\n", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[reason], cloth->stats.ksp_iterations, (double)cloth->stats.ksp_residual));
   }
   PetscCall(VecGetArrayRead(cloth->dv, &sol));

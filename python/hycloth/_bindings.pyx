@@ -52,6 +52,7 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  newton_iterations
         PetscReal newton_residual
         PetscInt  contacts
+        PetscInt  ksp_fallbacks
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)
