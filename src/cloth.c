@@ -441,7 +441,15 @@ PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPrintf(viewer, "\n"));
   PetscCall(PetscViewerASCIIUseTabs(viewer, PETSC_TRUE));
   PetscCall(PetscViewerASCIIPrintf(viewer, "output: %s\n", cloth->output[0] ? cloth->output : "none"));
-  if (cloth->ksp) PetscCall(KSPView(cloth->ksp, viewer));
+  if (cloth->ksp) {
+    PetscBool colliders;
+    char      newton[128] = "one linearisation (the paper's)";
+
+    PetscCall(ClothEffectsHaveColliders(cloth, &colliders));
+    if (cloth->newton_its > 1) PetscCall(PetscSNPrintf(newton, sizeof(newton), "Newton iterations on backward Euler, at most %" PetscInt_FMT ", rtol %g", cloth->newton_its, (double)cloth->newton_rtol));
+    PetscCall(PetscViewerASCIIPrintf(viewer, "implicit step: %s; failed solves: %s; contact: %s\n", newton, cloth->ksp_fallback ? "taken on by CG" : "stand", !colliders ? "no collider" : cloth->contact_solve ? "in the solve" : "projected after the step"));
+    PetscCall(KSPView(cloth->ksp, viewer));
+  }
   PetscCall(PetscViewerASCIIPopTab(viewer));
   PetscFunctionReturn(0);
 }

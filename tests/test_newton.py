@@ -133,6 +133,15 @@ def test_newton_iterations_solve_backward_euler(tmp_path, integrator, ranks):
     assert np.all(stats["newton_iterations"] == 1) and np.all(stats["newton_residual"] == 0)
 
 
+def test_newton_with_local_subregion_solves(tmp_path):
+    """-hc_subregion_solve local at 2 ranks: the Newton iterations go through the subregions'
+    own KSPs and meet backward Euler all the same."""
+    residuals, _, stats, _, _ = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_subregion_solve", "local",
+                                                                          "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9], 2))
+    assert np.all(residuals < 1e-8), residuals
+    assert np.all(stats["newton_iterations"] > 1)
+
+
 def test_newton_stops_at_its_tolerance(tmp_path):
     """The default -hc_newton_rtol 1e-4 stops after fewer iterations than 1e-9, each step within it."""
     loose = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_newton_its", 60]))

@@ -125,10 +125,11 @@ def test_rejects_hycloth_output_with_a_part_missing(real_run, tmp_path):
 
 
 def test_a_run_that_did_not_finish(tmp_path):
-    # one sweep cannot reach 1e-14: the solve fails, the run stops, the file says it is incomplete
+    # one sweep cannot reach 1e-14: without the CG fallback the solve fails, the run stops, the
+    # file says it is incomplete
     out = tmp_path / "failed.h5"
     proc = run_hycloth(["-hc_nx", 8, "-hc_ny", 8, "-hc_steps", 20, "-hc_output_every", 1, "-ksp_max_it", 1,
-                        "-ksp_rtol", 1e-14, "-hc_output", out], cwd=tmp_path, check=False)
+                        "-ksp_rtol", 1e-14, "-hc_ksp_fallback", "none", "-hc_output", out], cwd=tmp_path, check=False)
     assert proc.returncode != 0
     with pytest.raises(hycloth.ResultsError, match=r"failed\.h5 is incomplete: its run did not finish .*allow_incomplete=True"):
         hycloth.open(out)
