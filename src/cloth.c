@@ -77,6 +77,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   c->newton_its      = 1;
   c->newton_rtol     = 1e-4;
   c->contact_solve   = PETSC_TRUE;
+  c->contact_depth   = 0.1;
   c->aij_fill        = PETSC_TRUE;
   c->blowup_factor   = 10;
   c->reverse_forces  = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
@@ -179,6 +180,8 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
     PetscCall(PetscOptionsEList("-hc_contact", "Colliders with implicit or hybrid: solve (particles the step would take inside are held on the surface within the implicit solve) or project (pushed out after the step)", "", modes, 2, modes[mode], &mode, NULL));
     cloth->contact_solve = (PetscBool)mode;
   }
+  PetscCall(PetscOptionsReal("-hc_contact_depth", "With -hc_contact solve: solve the step again with its contacts only when a particle would end deeper inside a collider than this fraction of its shortest spring (0: whenever one enters)", "", cloth->contact_depth, &cloth->contact_depth, NULL));
+  PetscCall(CheckPositive(comm, "-hc_contact_depth", cloth->contact_depth, PETSC_TRUE));
   PetscCall(PetscOptionsBool("-hc_monitor", "Print a line per output step", "", cloth->monitor, &cloth->monitor, NULL));
   PetscCall(PetscOptionsBool("-hc_view", "Print the set-up", "ClothView", cloth->view, &cloth->view, NULL));
   PetscCall(PetscOptionsBool("-hc_progress", "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)", "", cloth->progress, &cloth->progress, NULL));

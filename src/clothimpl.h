@@ -96,6 +96,7 @@ struct _p_Cloth {
   PetscInt            newton_its;     /* linearisations per step: 1 is the paper's (newton.c) */
   PetscReal           newton_rtol;
   PetscBool           contact_solve;  /* -hc_contact solve: colliders inside the implicit solve (contact.c) */
+  PetscReal           contact_depth;  /* -hc_contact_depth: the penetration, over the spacing, that calls for it */
   PetscBool           ksp_fallback;   /* -hc_ksp_fallback cg: a failed solve goes on by CG (system.c) */
   char                pin_names[PETSC_MAX_PATH_LEN];
   PetscInt           *pin_indices, npin_indices;
@@ -147,7 +148,7 @@ struct _p_Cloth {
   /* this step's contact constraints (contact.c): for owned + ghosts the kind (0 none, 1 sliding,
      2 sticking), the surface's normal and the prescribed part z of dv; for owned the normal speed
      taken away and the friction; the global count */
-  PetscReal *contact_kind, *contact_normal, *contact_dv, *contact_removed, *contact_friction;
+  PetscReal *contact_kind, *contact_normal, *contact_dv, *contact_removed, *contact_friction, *contact_spacing;
   PetscInt   ncontacts;
   PetscBool  pattern_changed;
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */

@@ -30,6 +30,15 @@ PetscErrorCode ClothContactSetUp(Cloth cloth)
   PetscCall(ClothEffectsHaveColliders(cloth, &colliders));
   if (!colliders || !cloth->contact_solve || (cloth->integrator != CLOTH_IMPLICIT && cloth->integrator != CLOTH_HYBRID)) PetscFunctionReturn(0);
   PetscCall(PetscCalloc5(nt, &cloth->contact_kind, 3 * nt, &cloth->contact_normal, 3 * nt, &cloth->contact_dv, cloth->nlocal, &cloth->contact_removed, cloth->nlocal, &cloth->contact_friction));
+  /* each owned particle's shortest spring: the scale of a deep penetration */
+  PetscCall(PetscMalloc1(cloth->nlocal, &cloth->contact_spacing));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) cloth->contact_spacing[l] = PETSC_MAX_REAL;
+  for (PetscInt s = 0; s < cloth->springs.n; s++)
+    for (PetscInt e = 0; e < 2; e++) {
+      const PetscInt p = cloth->springs.ends[2 * s + e];
+
+      if (p < cloth->nlocal) cloth->contact_spacing[p] = PetscMin(cloth->contact_spacing[p], cloth->springs.rest[s]);
+    }
   PetscFunctionReturn(0);
 }
 
@@ -37,6 +46,7 @@ PetscErrorCode ClothContactDestroy(Cloth cloth)
 {
   PetscFunctionBegin;
   PetscCall(PetscFree5(cloth->contact_kind, cloth->contact_normal, cloth->contact_dv, cloth->contact_removed, cloth->contact_friction));
+  PetscCall(PetscFree(cloth->contact_spacing));
   PetscFunctionReturn(0);
 }
 
@@ -62,13 +72,16 @@ static inline void Filter(Cloth cloth, PetscInt l, PetscReal S[9])
 }
 
 /* Constrain the system's particles that the step DV takes into a collider; added: whether any
-   rank constrained one (collective). The ghosts learn their owners' constraints. */
+   rank constrained one (collective). The ghosts learn their owners' constraints. While the step has
+   no constraint yet, it gets them only if some particle would go deeper than -hc_contact_depth
+   times its shortest spring: a shallow step is left to the projection after it, which costs no
+   second solve and gains no energy worth one (docs/effects.md). */
 PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
 {
   const PetscInt     nl = cloth->nlocal, nt = nl + cloth->nghost;
   const PetscReal    h  = cloth->dt;
   const PetscScalar *x, *v, *dv;
-  PetscInt           found = 0, total;
+  PetscInt           found = 0, total, deep = 0, anydeep;
   PetscReal         *owned, *local;
 
   PetscFunctionBegin;
@@ -77,6 +90,23 @@ PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
   PetscCall(VecGetArrayRead(cloth->X, &x));
   PetscCall(VecGetArrayRead(cloth->V, &v));
   PetscCall(VecGetArrayRead(DV, &dv));
+  if (!cloth->ncontacts) {
+    for (PetscInt l = 0; l < nl && !deep; l++) {
+      PetscReal end[3], d, n[3], mu;
+
+      if (cloth->row[l] < 0) continue;
+      for (PetscInt k = 0; k < 3; k++) end[k] = x[3 * l + k] + h * (v[3 * l + k] + dv[3 * l + k]);
+      ClothEffectsClearance(cloth, end, &d, n, &mu);
+      deep = -d > cloth->contact_depth * cloth->contact_spacing[l];
+    }
+    PetscCallMPI(MPIU_Allreduce(&deep, &anydeep, 1, MPIU_INT, MPI_MAX, PetscObjectComm((PetscObject)cloth)));
+    if (!anydeep) {
+      PetscCall(VecRestoreArrayRead(DV, &dv));
+      PetscCall(VecRestoreArrayRead(cloth->V, &v));
+      PetscCall(VecRestoreArrayRead(cloth->X, &x));
+      PetscFunctionReturn(0);
+    }
+  }
   for (PetscInt l = 0; l < nl; l++) {
     PetscReal end[3], d, n[3], mu, d0, vn_end = 0, vt_end[3], speed, land;
 

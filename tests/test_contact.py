@@ -11,6 +11,9 @@ from conftest import run_hycloth, petsc_error_message
 PLANE_Z, THICKNESS = -0.02, 0.005
 DROP = ["-hc_nx", 6, "-hc_ny", 6, "-hc_dt", 1 / 30, "-hc_steps", 4, "-hc_output_every", 1, "-hc_effects", "gravity,plane",
         "-hc_pins", "none", "-hc_orientation", "horizontal", "-hc_plane_point", f"0,0,{PLANE_Z}", "-hc_plane_friction", 1]
+# the drop's step 2 goes 0.7 cm below the plane's thickness, 3.5% of the spacing (0.2 m): below the
+# default -hc_contact_depth 0.1, so it takes -hc_contact_depth 0 to have it in the solve
+ALWAYS = ["-hc_contact_depth", 0]
 
 
 def run(tmp_path, args, ranks=1, name="run"):
@@ -27,7 +30,7 @@ def test_a_falling_cloth_lands_on_the_plane_in_the_step_it_would_pass_it(tmp_pat
     step 2 would fall 2.2 cm more, through the plane. In step 2 every particle is constrained
     (stats `contacts`), lands exactly on the plane plus its thickness, and stops there (friction 1
     holds it: sticking); it stays at rest."""
-    f, x, v = run(tmp_path, DROP + ["-hc_integrator", integrator], ranks)
+    f, x, v = run(tmp_path, DROP + ALWAYS + ["-hc_integrator", integrator], ranks)
     contacts = f["stats"]["contacts"]
     assert contacts[0] == 0 and np.all(contacts[1:] == 36), contacts
     assert np.all(x[1][:, 2] > PLANE_Z + THICKNESS + 1e-3)
@@ -43,6 +46,17 @@ def test_project_keeps_the_projection_after_the_step(tmp_path):
     f, x, v = run(tmp_path, DROP + ["-hc_integrator", "implicit", "-hc_contact", "project"])
     assert np.all(f["stats"]["contacts"] == 0)
     np.testing.assert_allclose(x[-1][:, 2], PLANE_Z + THICKNESS, rtol=0, atol=1e-12)
+
+
+def test_a_shallow_contact_is_left_to_the_projection(tmp_path):
+    """At the default -hc_contact_depth 0.1 the drop's 0.7 cm (3.5% of the spacing) costs no second
+    solve: nothing is constrained, and the projection puts the cloth on the plane all the same; at
+    0.03 the same step is solved with its contacts."""
+    f, x, _ = run(tmp_path, DROP + ["-hc_integrator", "implicit"], name="shallow")
+    assert np.all(f["stats"]["contacts"] == 0)
+    np.testing.assert_allclose(x[2][:, 2], PLANE_Z + THICKNESS, rtol=0, atol=1e-12)
+    f, _, _ = run(tmp_path, DROP + ["-hc_integrator", "implicit", "-hc_contact_depth", 0.03], name="deep")
+    assert f["stats"]["contacts"][1] == 36
 
 
 def test_contacts_across_ranks_agree_with_one_rank(tmp_path):

@@ -56,8 +56,8 @@ def test_cloth_comes_to_rest_on_the_ground(tmp_path, ranks):
 @pytest.mark.parametrize("mu, slides", [(0.2, True), (0.5, False)])
 def test_coulomb_friction_on_an_incline(tmp_path, mu, slides, contact):
     # tilting gravity by 15 degrees over a level ground is the same as an incline: tan 15 = 0.268;
-    # in the solve (src/contact.c) the particles slide, or stick as a constraint; projected, friction
-    # acts after the step
+    # in the solve (src/contact.c; depth 0: every step, however shallow) the particles slide, or stick
+    # as a constraint; projected, friction acts after the step
     theta = math.radians(15)
     g = 9.81
     gravity = f"{g * math.sin(theta)},0,{-g * math.cos(theta)}"
@@ -66,7 +66,7 @@ def test_coulomb_friction_on_an_incline(tmp_path, mu, slides, contact):
                                           "-hc_plane_friction", str(mu), "-hc_pins", "none", "-hc_orientation", "horizontal",
                                           "-hc_nx", "3", "-hc_ny", "3", "-hc_width", "0.1", "-hc_height", "0.1", "-hc_ks", "500",
                                           "-hc_kc", "500", "-hc_dt", str(dt), "-hc_steps", str(steps), "-hc_output_every", str(steps),
-                                          "-hc_integrator", "implicit", "-hc_contact", contact])
+                                          "-hc_integrator", "implicit", "-hc_contact", contact, "-hc_contact_depth", 0])
     travel = (f[f"steps/{steps:06d}/position"][:, 0] - f["steps/000000/position"][:, 0]).mean()
     t = steps * dt
     assert (f["stats"]["contacts"][-1] == 9) == (contact == "solve")
