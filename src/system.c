@@ -377,6 +377,9 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
   PetscCall(VecRestoreArrayRead(cloth->dv, &sol));
   PetscCall(VecRestoreArray(DV, &dvel));
   PetscCall(ClothContactEnforce(cloth, DV));
+  /* the step's further solves (Newton iterations, contacts) have the same implicit springs: they
+     refill this matrix, and the subregions' */
+  cloth->pattern_changed = PETSC_FALSE;
   PetscFunctionReturn(0);
 }
 
