@@ -292,6 +292,16 @@ class Results:
             e = stats["kinetic_energy"] + stats["potential_energy"]
             lines.append(f"  energy {e[0]:.6e} -> {e[-1]:.6e}; implicit particles up to {100 * stats['implicit_particles'].max() / free:.1f}%; "
                          f"KSP iterations {int(stats['ksp_iterations'].sum())} in all, at most {int(stats['ksp_iterations'].max())}")
+            # what the large-step options did, when they did anything (older files lack the columns)
+            names, notes = stats.dtype.names, []
+            if "newton_iterations" in names and stats["newton_iterations"].max() > 1:
+                notes.append(f"Newton iterations up to {int(stats['newton_iterations'].max())} per step")
+            if "contacts" in names and stats["contacts"].max() > 0:
+                notes.append(f"up to {int(stats['contacts'].max())} particles held on colliders in the solve")
+            if "ksp_fallbacks" in names and stats["ksp_fallbacks"].sum() > 0:
+                notes.append(f"{int(stats['ksp_fallbacks'].sum())} solves taken on by the CG fallback")
+            if notes:
+                lines.append("  " + "; ".join(notes))
         return "\n".join(lines)
 
     def __repr__(self):
