@@ -10,6 +10,8 @@
    In the hybrid, only the implicit part moves to the end state: the residual's forces are those of
    the step's start, with the implicit springs (and, on implicit particles, the effects that have a
    Jacobian) evaluated at the end state instead. Explicit particles keep their explicit update.
+   Effects are evaluated at the step's start time, as the paper's step evaluates them. The Jacobian
+   is the modified one (springs.c), so the convergence is linear where springs are compressed.
 
    A step is taken only if it lowers |R| (backtracking: halve it up to NEWTON_HALVINGS times);
    otherwise the iterations stop at the best iterate. They stop when |R| <= -hc_newton_rtol times

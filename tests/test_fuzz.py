@@ -88,6 +88,7 @@ OPTIONS = {
     "hc_ksp_fail": st.one_of(st.sampled_from(["warn", "error"]), words),
     "hc_ksp_fallback": st.one_of(st.sampled_from(["cg", "none"]), words),
     "hc_contact": st.one_of(st.sampled_from(["solve", "project"]), words),
+    "hc_contact_depth": numbers,
     "hc_newton_its": SMALL_INT,
     "hc_newton_rtol": numbers,
     "hc_blowup_factor": numbers,
