@@ -244,6 +244,18 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* The energies of the current state, its blow-up scale, and the state they are of */
+static PetscErrorCode InitialEnergies(Cloth cloth)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  PetscCall(ClothBlowupSetUp(cloth));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &cloth->initial_state[0]));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &cloth->initial_state[1]));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothSetUp(Cloth cloth)
 {
   MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
@@ -280,13 +292,26 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscCall(ClothContactSetUp(cloth));
   /* rank 0 keeps the whole mesh for the output file */
   if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
-  PetscCall(ClothGhostUpdate(cloth, cloth->X));
-  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
-  PetscCall(ClothBlowupSetUp(cloth));
+  PetscCall(InitialEnergies(cloth));
   if (cloth->restart[0]) PetscCall(ClothRestartRead(cloth));
   cloth->setupcalled = PETSC_TRUE;
   if (cloth->view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
   if (cloth->test_jacobian) PetscCall(ClothEffectsTestJacobian(cloth));
+  PetscFunctionReturn(0);
+}
+
+/* A state changed before the first step (through ClothGetPositions/ClothGetVelocities, as Python
+   does) is the run's initial state: its energies go into the output's initial attributes and the
+   blow-up detection's scale, as the state at set-up's did */
+static PetscErrorCode InitialStateChanged(Cloth cloth)
+{
+  PetscObjectState x, v;
+
+  PetscFunctionBegin;
+  if (cloth->step || cloth->restart[0]) PetscFunctionReturn(0);
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &x));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &v));
+  if (x != cloth->initial_state[0] || v != cloth->initial_state[1]) PetscCall(InitialEnergies(cloth));
   PetscFunctionReturn(0);
 }
 
@@ -300,6 +325,7 @@ PetscErrorCode ClothStep(Cloth cloth)
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   PetscCall(ClothSetUp(cloth));
+  PetscCall(InitialStateChanged(cloth));
   PetscCall(PetscTime(&t0));
   PetscCall(PetscLogEventBegin(CLOTH_Step, cloth, 0, 0, 0));
   cloth->stats.implicit_particles = 0;
@@ -414,6 +440,7 @@ PetscErrorCode ClothRun(Cloth cloth)
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   PetscCall(ClothSetUp(cloth));
+  PetscCall(InitialStateChanged(cloth));
   if (cloth->output[0]) PetscCall(ClothOutputOpen(cloth));
   PetscCall(RunSteps(cloth));
   if (cloth->out) PetscCall(ClothOutputClose(cloth, PETSC_TRUE));

@@ -135,6 +135,7 @@ struct _p_Cloth {
   PetscBool  all_rows;
   PetscBool  reverse_forces; /* -hc_ghost_forces reverse */
   PetscReal  blowup_factor, energy_scale; /* blowup.c */
+  PetscObjectState initial_state[2];     /* of X and V when the initial energies were computed */
   PetscBool *crossing;        /* owned: its subregion has particles on other ranks */
   PetscBool  local_solve;     /* -hc_subregion_solve local */
   KSP        ksp_local, ksp_cross;

@@ -307,9 +307,12 @@ FINDINGS = [
     "blow-up after 0.2 s at h = 1e-3 s: fixed, the scale now counts 2 m_total |u|^2 for pins moving at u "
     "(`src/blowup.c`). Still flagged: a cloth falling freely for about 2 s (about 10 times its size; the impact "
     "cases have a floor), and a free cloth blown up to the speed of a strong wind.",
-    "4. **A state set from Python after set-up** is not what the output's `initial_kinetic_energy` and "
-    "`initial_potential_energy` nor the blow-up detection's energy scale describe: both are from set-up. The "
-    "suite computes E(0) from the first output frame for those cases.",
+    "4. **A state set from Python after set-up (fixed).** The output's `initial_kinetic_energy` and "
+    "`initial_potential_energy` and the blow-up detection's energy scale were those of the state at set-up, "
+    "not of velocities or positions set from Python before the first step. The first step or run now "
+    "recomputes them when the positions or velocities changed since (their PetscObjectState; "
+    "`test_a_state_set_from_python_is_the_runs_initial_state`). The suite still takes E(0) from the first "
+    "output frame for those cases, which now agrees.",
     "5. **The linearised step and large relative motion (an option fixes it).** The paper's semi-implicit "
     "step linearises the forces at the start of the step (one Newton iteration of backward Euler). A spring at "
     "its rest length has no stiffness across itself there, so a step that moves its ends a distance d across "
@@ -581,3 +584,17 @@ def test_hybrid_is_stable_at_every_step(tmp_path, ks):
     for dt in (sm.dt_at_kappa(ks, 0.2), 4 * sm.linear_limit_dt(ks), sm.MAP_DT[-1]):
         point = sm.map_point("hybrid", ks, dt, tmp_path, sm.HYBRID_CG)
         assert point.stable, point
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_a_state_set_from_python_is_the_runs_initial_state(tmp_path, ranks):
+    """Velocities set from Python after set-up (random_velocity, tests/stability_driver.py) are the
+    run's initial state: the output's initial energies are the first frame's (finding 4)."""
+    case = CASE_BY_NAME["random_velocity"]
+    run = run_case(case, "implicit", ranks, tmp_path)
+    assert run.returncode == 0, run.text[-2000:]
+    with h5py.File(run.path, "r") as f:
+        mass, v0 = f["mesh"]["mass"][()], f["steps"]["000000"]["velocity"][()]
+        kinetic = 0.5 * np.sum(mass * np.sum(v0 ** 2, axis=1))
+        assert kinetic > 1.0  # the random velocities, not the cloth at rest
+        assert f.attrs["initial_kinetic_energy"] == pytest.approx(kinetic, rel=1e-12)
