@@ -16,7 +16,6 @@ static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV)
   PetscBool added = PETSC_TRUE;
 
   PetscFunctionBegin;
-  PetscCall(ClothContactReset(cloth));
   for (PetscInt round = 0; round < CONTACT_ROUNDS; round++) {
     if (round) PetscCall(ClothContactDetect(cloth, DV, &added));
     if (!added) break;
@@ -57,6 +56,8 @@ PetscErrorCode ClothStepEuler(Cloth cloth)
   cloth->stats.implicit_particles = total[0];
   /* the subregions first: a local solve needs to know which of them cross ranks */
   if (total[0]) PetscCall(ClothCountSubregions(cloth, &cloth->stats.subregions, &cloth->stats.largest_subregion, &cloth->stats.crossing_subregions));
+  /* every step starts free of contacts, also one with nothing to solve */
+  PetscCall(ClothContactReset(cloth));
   if (total[1]) PetscCall(SolveWithContact(cloth, cloth->Kv));
 
   PetscCall(VecGetArrayRead(cloth->Kv, (const PetscScalar **)&dv));
