@@ -400,7 +400,8 @@ def suite_section(workdir):
     lines = ["## The stability suite", "",
              "`tests/test_stability.py` runs each hard case below at 1 and 2 MPI ranks (with the map's tests, about "
              "4 minutes on 2 cores). For `implicit` and `hybrid` (the hybrid's solves by CG, finding 1; "
-             "`-newton`: with `-hc_newton_its 20`, finding 5; `-project`: with `-hc_contact project`, finding 2) each case asserts "
+             "`-newton`: with `-hc_newton_its 20`, finding 5; `-project`: with `-hc_contact project`, finding 2; `hybrid-sor`: "
+             "the hybrid's default solver, SOR with its CG fallback; `-alone`: without the fallback) each case asserts "
              "its criterion: the run completes, everything stays finite, the total energy (kinetic + elastic + gravity) "
              "never exceeds its bound, the structural strain (length / rest length) stays bounded and no particle is inside "
              "a collider. Where `explicit` or `rk4` cannot be stable at the case's step, the case asserts that the "

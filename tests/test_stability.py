@@ -200,7 +200,9 @@ def comes_to_rest(m):
 CASES = [
     *[Case(f"stiff_{factor:.0e}".replace("e+0", "e"), f"The 10x10 drape (hanging from its top corners) with every stiffness {factor:.0e} times the default (k_s = {25 * factor:.3g} N/m), 2 s at h = 1/30 s.".replace("e+0", "e"),
            "stable; strain <= 1.01 (the default drape reaches 1.34; a cloth 100 times stiffer or more stretches 100 times less).",
-           drape() + stiff(factor), {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up", "rk4": "blow-up"}, strain=1.01)
+           # the hybrid's default solver too (at 1e2 in test_default_sor_falls_back_to_cg_on_stiff_springs)
+           drape() + stiff(factor), {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up", "rk4": "blow-up",
+                                     **({} if factor == 1e2 else {"hybrid-sor": "stable"})}, strain=1.01)
       for factor in (1e2, 1e4, 1e6)],
     Case("mass_ratio_1e4", "A 12x12 drape whose columns 1, 4, 7 and 10 are 1e4 times lighter than their neighbours (-hc_regions, mass_scale 1e-4), 2 s at h = 1/30 s.",
          "stable; strain <= 2.", drape(12) + LIGHT_COLUMNS, {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"}),
