@@ -1,24 +1,25 @@
 /* -hc_contact solve: contact with the colliders inside the implicit solve (Baraff and Witkin's
-   constrained step). A particle of the system whose end position x + h (v + dv) would be inside a
-   collider is constrained, and the step is solved again with its velocity change filtered,
-   dv = S y + z, S z = 0, where
+   constrained step). When a step would take some particle of the system deeper into a collider
+   than -hc_contact_depth times its shortest spring, every particle whose end position
+   x + h (v + dv) would be inside one is constrained, and the step is solved again with its
+   velocity change filtered, dv = S y + z, S z = 0, where
      sliding: S = I - n n^T, z = n (u - v.n): the velocity along the surface's normal n (at the
               step's start) is prescribed, u = -max(d, 0)/h, so that it lands on the tangent plane
               the distance d away instead of going through; along the plane it is free;
      sticking: S = 0, z = u n - v: it lands there and stops, when Coulomb's cone holds it (its
               tangential speed at most mu times the normal speed the contact takes away).
-   After the step the particle is on the plane and loses its velocity into it (inelastic).
-   The filtered system (S A S + m (I - S)) dv = S (b - A z) + m z is symmetric positive definite like
-   A, so the same KSP solves it; the particle's mass m keeps the prescribed rows on the scale of the
-   others (momentum), so that -ksp_rtol means what it means without contact. The cloth around the particle sees the contact in the same solve,
-   where a projection after the step (-hc_contact project, and the particles the system does not
-   hold) stretches it and gains energy (docs/stability.md).
+   The filtered system (S A S + m (I - S)) dv = S (b - A z) + m z is symmetric positive definite
+   like A, so the same KSP solves it; the particle's mass m keeps the prescribed rows on the scale
+   of the others (momentum), so that -ksp_rtol means what it means without contact. The cloth
+   around the particle sees the contact in the same solve, where a projection after the step
+   (-hc_contact project, shallow steps, and the particles the system does not hold) stretches it
+   and gains energy when the step is large (docs/stability.md).
 
    Constraints only get added within a step (up to CONTACT_ROUNDS solves, step.c), never released: a
-   particle held for one step is released by the next step's fresh start. A sliding particle's
-   tangential speed then drops by mu times the normal speed taken away (kinetic friction), as a
-   change of velocity only: moving it back as well would stretch the cloth the solve has just
-   balanced. */
+   particle held for one step is released by the next step's fresh start. After the step a held
+   particle is on its plane and loses its velocity into it (inelastic); a sliding one's tangential
+   speed drops by mu times the normal speed taken away (kinetic friction), as a change of velocity
+   only: moving it back as well would stretch the cloth the solve has just balanced. */
 #include "effects/collide.h"
 
 PetscErrorCode ClothContactSetUp(Cloth cloth)
@@ -108,7 +109,7 @@ PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
     }
   }
   for (PetscInt l = 0; l < nl; l++) {
-    PetscReal end[3], d, n[3], mu, d0, vn_end = 0, vt_end[3], speed, land;
+    PetscReal end[3], d, n[3], mu, d0, vn, vn_end = 0, vt_end[3], speed, land;
 
     if (cloth->row[l] < 0 || cloth->contact_kind[l]) continue;
     for (PetscInt k = 0; k < 3; k++) end[k] = x[3 * l + k] + h * (v[3 * l + k] + dv[3 * l + k]);
@@ -123,9 +124,8 @@ PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
     cloth->contact_removed[l]  = PetscMax(-vn_end, 0); /* the landing speed too: it goes after the step */
     cloth->contact_friction[l] = mu;
     cloth->contact_kind[l]     = speed <= mu * cloth->contact_removed[l] ? 2 : 1;
+    vn                         = n[0] * v[3 * l] + n[1] * v[3 * l + 1] + n[2] * v[3 * l + 2];
     for (PetscInt k = 0; k < 3; k++) {
-      PetscReal vn = n[0] * v[3 * l] + n[1] * v[3 * l + 1] + n[2] * v[3 * l + 2];
-
       cloth->contact_normal[3 * l + k] = n[k];
       cloth->contact_dv[3 * l + k]     = cloth->contact_kind[l] == 2 ? land * n[k] - v[3 * l + k] : (land - vn) * n[k];
     }
