@@ -72,6 +72,15 @@ static inline void Filter(Cloth cloth, PetscInt l, PetscReal S[9])
     for (PetscInt j = 0; j < 3; j++) S[3 * i + j] = kind == 0 ? (i == j) : kind == 1 ? (i == j) - n[i] * n[j] : 0;
 }
 
+/* The clearance of particle l's end position x + h (v + dv) and the collider's normal and friction there */
+static inline void EndClearance(Cloth cloth, const PetscScalar *x, const PetscScalar *v, const PetscScalar *dv, PetscInt l, PetscReal *d, PetscReal n[3], PetscReal *mu)
+{
+  PetscReal end[3];
+
+  for (PetscInt k = 0; k < 3; k++) end[k] = x[3 * l + k] + cloth->dt * (v[3 * l + k] + dv[3 * l + k]);
+  ClothEffectsClearance(cloth, end, d, n, mu);
+}
+
 /* Constrain the system's particles that the step DV takes into a collider; added: whether any
    rank constrained one (collective). The ghosts learn their owners' constraints. While the step has
    no constraint yet, it gets them only if some particle would go deeper than -hc_contact_depth
@@ -93,11 +102,10 @@ PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
   PetscCall(VecGetArrayRead(DV, &dv));
   if (!cloth->ncontacts) {
     for (PetscInt l = 0; l < nl && !deep; l++) {
-      PetscReal end[3], d, n[3], mu;
+      PetscReal d, n[3], mu;
 
       if (cloth->row[l] < 0) continue;
-      for (PetscInt k = 0; k < 3; k++) end[k] = x[3 * l + k] + h * (v[3 * l + k] + dv[3 * l + k]);
-      ClothEffectsClearance(cloth, end, &d, n, &mu);
+      EndClearance(cloth, x, v, dv, l, &d, n, &mu);
       deep = -d > cloth->contact_depth * cloth->contact_spacing[l];
     }
     PetscCallMPI(MPIU_Allreduce(&deep, &anydeep, 1, MPIU_INT, MPI_MAX, PetscObjectComm((PetscObject)cloth)));
@@ -109,11 +117,10 @@ PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
     }
   }
   for (PetscInt l = 0; l < nl; l++) {
-    PetscReal end[3], d, n[3], mu, d0, vn, vn_end = 0, vt_end[3], speed, land;
+    PetscReal d, n[3], mu, d0, vn, vn_end = 0, vt_end[3], speed, land;
 
     if (cloth->row[l] < 0 || cloth->contact_kind[l]) continue;
-    for (PetscInt k = 0; k < 3; k++) end[k] = x[3 * l + k] + h * (v[3 * l + k] + dv[3 * l + k]);
-    ClothEffectsClearance(cloth, end, &d, n, &mu);
+    EndClearance(cloth, x, v, dv, l, &d, n, &mu);
     if (d >= 0) continue;
     /* the plane to land on: the surface's tangent plane at the start, pushed out by the thickness */
     ClothEffectsClearance(cloth, &x[3 * l], &d0, n, &mu);

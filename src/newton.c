@@ -24,33 +24,18 @@
 static PetscErrorCode Residual(Cloth cloth, Vec DV, PetscReal *rnorm)
 {
   const PetscReal    h = cloth->dt;
-  const PetscScalar *x, *v, *dv, *f0, *fi0, *fi;
-  PetscScalar       *xs, *vs, *fk;
+  const PetscScalar *dv, *fk;
   PetscReal          local = 0;
 
   PetscFunctionBegin;
-  PetscCall(VecGetArrayRead(cloth->X, &x));
-  PetscCall(VecGetArrayRead(cloth->V, &v));
-  PetscCall(VecGetArrayRead(DV, &dv));
-  PetscCall(VecGetArray(cloth->Xs, &xs));
-  PetscCall(VecGetArray(cloth->Vs, &vs));
-  for (PetscInt i = 0; i < 3 * cloth->nlocal; i++) {
-    vs[i] = v[i] + dv[i];
-    xs[i] = x[i] + h * vs[i];
-  }
-  PetscCall(VecRestoreArray(cloth->Vs, &vs));
-  PetscCall(VecRestoreArray(cloth->Xs, &xs));
-  PetscCall(VecRestoreArrayRead(DV, &dv));
-  PetscCall(VecRestoreArrayRead(cloth->V, &v));
-  PetscCall(VecRestoreArrayRead(cloth->X, &x));
+  PetscCall(VecWAXPY(cloth->Vs, 1.0, DV, cloth->V));
+  PetscCall(VecWAXPY(cloth->Xs, h, cloth->Vs, cloth->X));
   PetscCall(ClothComputeImplicitForces(cloth, cloth->Xs, cloth->Vs, cloth->Kx));
+  PetscCall(VecWAXPY(cloth->newton_fk, -1.0, cloth->newton_fi0, cloth->F));
+  PetscCall(VecAXPY(cloth->newton_fk, 1.0, cloth->Kx));
 
-  PetscCall(VecGetArrayRead(cloth->F, &f0));
-  PetscCall(VecGetArrayRead(cloth->newton_fi0, &fi0));
-  PetscCall(VecGetArrayRead(cloth->Kx, &fi));
   PetscCall(VecGetArrayRead(DV, &dv));
-  PetscCall(VecGetArray(cloth->newton_fk, &fk));
-  for (PetscInt i = 0; i < 3 * cloth->nlocal; i++) fk[i] = f0[i] - fi0[i] + fi[i];
+  PetscCall(VecGetArrayRead(cloth->newton_fk, &fk));
   for (PetscInt l = 0; l < cloth->nlocal; l++) {
     PetscReal r[3];
 
@@ -60,11 +45,8 @@ static PetscErrorCode Residual(Cloth cloth, Vec DV, PetscReal *rnorm)
     ClothContactProject(cloth, l, r);
     local += r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
   }
-  PetscCall(VecRestoreArray(cloth->newton_fk, &fk));
+  PetscCall(VecRestoreArrayRead(cloth->newton_fk, &fk));
   PetscCall(VecRestoreArrayRead(DV, &dv));
-  PetscCall(VecRestoreArrayRead(cloth->Kx, &fi));
-  PetscCall(VecRestoreArrayRead(cloth->newton_fi0, &fi0));
-  PetscCall(VecRestoreArrayRead(cloth->F, &f0));
   PetscCallMPI(MPIU_Allreduce(&local, rnorm, 1, MPIU_REAL, MPIU_SUM, PetscObjectComm((PetscObject)cloth)));
   *rnorm = PetscSqrtReal(*rnorm);
   PetscFunctionReturn(0);
