@@ -1,0 +1,31 @@
+"""A refactor keeps behaviour: every scene of meshes/ under every integrator, and variants through
+each path of the step, end 100 steps where the code before the architecture change (issue 12)
+ended them, to 1e-12 relative (tests/reference/: the cases, how the reference was made, and the
+stored positions and velocities). A case that failed then (explicit blow-ups) must fail alike."""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "reference"))
+from cases import cases  # noqa: E402
+from make_reference import run_case  # noqa: E402
+
+REFERENCE = np.load(Path(__file__).resolve().parent / "reference" / "trajectories.npz")
+CASES = cases()
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_trajectory_unchanged(name, tmp_path):
+    ranks, args = CASES[name]
+    result = run_case(ranks, args, tmp_path)
+    if f"{name}:failed" in REFERENCE:
+        assert isinstance(result, int) and result == int(REFERENCE[f"{name}:failed"]), \
+            f"{name}: the reference run failed with exit {int(REFERENCE[f'{name}:failed'])}, this one gave {result!r}"
+        return
+    assert not isinstance(result, int), f"{name}: the run failed with exit {result}; the reference ran"
+    for label, now, ref in (("positions", result[0], REFERENCE[f"{name}:x"]), ("velocities", result[1], REFERENCE[f"{name}:v"])):
+        scale = max(np.abs(ref).max(), 1e-300)
+        err = np.abs(now - ref).max() / scale
+        assert err <= 1e-12, f"{name}: {label} differ from the reference by {err:.3e} relative"
