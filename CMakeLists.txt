@@ -16,14 +16,14 @@ find_package(MPI REQUIRED COMPONENTS C)
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
 
-add_library(hycloth SHARED
-  src/cloth.c src/accessors.c src/grid.c src/obj.c src/springs.c src/forces.c src/criterion.c
-  src/step.c src/rk4.c src/system.c src/newton.c src/contact.c src/partition.c src/distribute.c src/subregion_solve.c src/aijfill.c src/material.c src/blowup.c src/output.c src/h5io.c src/checkpoint.c src/scene.c
-  src/effects/effects.c src/effects/gravity.c src/effects/drag.c src/effects/wind.c
-  src/effects/contact.c src/effects/plane.c src/effects/sphere.c src/effects/box.c)
+# one folder per part of the design (docs/method.md, "Where things live")
+file(GLOB HYCLOTH_SOURCES CONFIGURE_DEPENDS
+  src/options.c src/cloth/*.c src/model/*.c src/parallel/*.c src/effects/*.c src/split/*.c
+  src/contact/*.c src/system/*.c src/integrators/*.c src/io/*.c)
+add_library(hycloth SHARED ${HYCLOTH_SOURCES})
 target_include_directories(hycloth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src PRIVATE ${METIS_INCLUDE_DIR})
 target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 PkgConfig::YAML ${METIS_LIBRARY} m)
-target_compile_options(hycloth PRIVATE -Wall -Wno-unused-parameter)
+target_compile_options(hycloth PRIVATE -Wall -Wno-unused-parameter -Werror=implicit-function-declaration)
 
 add_executable(hycloth_exe src/main.c)
 set_target_properties(hycloth_exe PROPERTIES OUTPUT_NAME hycloth)

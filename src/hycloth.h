@@ -12,13 +12,12 @@ typedef struct _p_Cloth *Cloth;
 
 PETSC_EXTERN PetscClassId CLOTH_CLASSID;
 
-typedef enum {
-  CLOTH_EXPLICIT, /* symplectic Euler */
-  CLOTH_RK4,      /* classical Runge-Kutta 4, the paper's explicit baseline */
-  CLOTH_IMPLICIT, /* Baraff-Witkin semi-implicit backward Euler, every spring in the system */
-  CLOTH_HYBRID    /* the paper's method: springs implicit only where the criterion fails */
-} ClothIntegrator;
-PETSC_EXTERN const char *const ClothIntegrators[];
+/* The integrator: a type, chosen by ClothSetType or -hc_integrator; ClothRegister adds one */
+typedef const char *ClothType;
+#define CLOTHEXPLICIT "explicit" /* symplectic Euler */
+#define CLOTHRK4      "rk4"      /* classical Runge-Kutta 4, the paper's explicit baseline */
+#define CLOTHIMPLICIT "implicit" /* Baraff-Witkin semi-implicit backward Euler, every spring in the system */
+#define CLOTHHYBRID   "hybrid"   /* the paper's method: springs implicit only where the criterion fails */
 
 typedef enum {
   CLOTH_STRUCTURAL,
@@ -71,8 +70,9 @@ PETSC_EXTERN PetscErrorCode ClothSetParticles(Cloth, PetscInt, const PetscReal[]
 PETSC_EXTERN PetscErrorCode ClothSetSprings(Cloth, PetscInt, const PetscInt[], const ClothSpringFamily[]);
 PETSC_EXTERN PetscErrorCode ClothSetPinned(Cloth, PetscInt, const PetscInt[]);
 
-PETSC_EXTERN PetscErrorCode ClothSetIntegrator(Cloth, ClothIntegrator);
-PETSC_EXTERN PetscErrorCode ClothGetIntegrator(Cloth, ClothIntegrator *);
+PETSC_EXTERN PetscErrorCode ClothRegister(const char[], PetscErrorCode (*)(Cloth));
+PETSC_EXTERN PetscErrorCode ClothSetType(Cloth, ClothType);
+PETSC_EXTERN PetscErrorCode ClothGetType(Cloth, ClothType *);
 PETSC_EXTERN PetscErrorCode ClothSetTimeStep(Cloth, PetscReal);
 PETSC_EXTERN PetscErrorCode ClothSetSteps(Cloth, PetscInt);
 PETSC_EXTERN PetscErrorCode ClothGetSteps(Cloth, PetscInt *);

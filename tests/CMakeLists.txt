@@ -10,7 +10,7 @@ function(hycloth_test name)
 endfunction()
 
 # the spring kernels are internal to the library: compile them into the test
-hycloth_test(jacobian ${PROJECT_SOURCE_DIR}/src/springs.c)
+hycloth_test(jacobian ${PROJECT_SOURCE_DIR}/src/model/springs.c)
 hycloth_test(counts)
 hycloth_test(oscillator)
 hycloth_test(prealloc)

@@ -2,7 +2,7 @@ static char help[] = "Finite-difference checks of every spring family's force Ja
 /* Stretched springs: df_a/dx_a, df_a/dx_b and df_a/dv_a against central differences of the force,
    relative error below 1e-6. Compressed springs: the modified Jacobian is the axial term only, so
    its axial part must match the differences (u^T J u, to 1e-6) and its transverse part must be 0. */
-#include "../src/clothimpl.h"
+#include "../src/model/model.h"
 
 static void Force(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam, const ClothSpringMaterial *m, PetscReal f[3])
 {

@@ -31,12 +31,7 @@ cdef extern from "petsc.h" nogil:
 cdef extern from "hycloth.h" nogil:
     ctypedef struct _p_Cloth
     ctypedef _p_Cloth *CCloth "Cloth"
-    ctypedef enum ClothIntegrator:
-        CLOTH_EXPLICIT
-        CLOTH_RK4
-        CLOTH_IMPLICIT
-        CLOTH_HYBRID
-    const char **ClothIntegrators
+    ctypedef const char *ClothType
     ctypedef struct ClothStats:
         PetscInt  step
         PetscReal time
@@ -64,7 +59,7 @@ cdef extern from "hycloth.h" nogil:
     PetscErrorCode ClothDestroy(CCloth *)
     PetscErrorCode ClothSetSteps(CCloth, PetscInt)
     PetscErrorCode ClothGetSteps(CCloth, PetscInt *)
-    PetscErrorCode ClothGetIntegrator(CCloth, ClothIntegrator *)
+    PetscErrorCode ClothGetType(CCloth, ClothType *)
     PetscErrorCode ClothGetTime(CCloth, PetscReal *, PetscInt *)
     PetscErrorCode ClothGetStats(CCloth, ClothStats *)
     PetscErrorCode ClothGetCounts(CCloth, PetscInt *, PetscInt *)
@@ -206,9 +201,9 @@ cdef class ClothHandle:
         CHKERR(ClothDestroy(&self.cloth))
 
     def integrator(self):
-        cdef ClothIntegrator integrator
-        CHKERR(ClothGetIntegrator(self.live(), &integrator))
-        return ClothIntegrators[<int>integrator].decode()
+        cdef ClothType integrator
+        CHKERR(ClothGetType(self.live(), &integrator))
+        return (<bytes>integrator).decode()
 
     def time(self):
         cdef PetscReal t = 0

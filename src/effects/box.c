@@ -1,10 +1,10 @@
 /* An axis-aligned box collider (a table): particles stay outside it. One inside is pushed out
    through the nearest face. */
-#include "collide.h"
+#include "collider.h"
 
 typedef struct {
   PetscReal    lo[3], hi[3];
-  ClothContact contact;
+  ClothColliderSurface contact;
 } Box;
 
 /* Outside the box grown by the thickness: the distance to it, along the direction from its
@@ -68,8 +68,6 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
   Box      *box;
-  PetscInt  n = 3, m = 3;
-  PetscBool set_lo, set_hi;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&box));
@@ -80,12 +78,10 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   box->hi[1] = 0.8;
   box->hi[2] = -0.2;
   PetscOptionsBegin(comm, NULL, "Box collider", "Cloth");
-  PetscCall(PetscOptionsRealArray("-hc_box_min", "The box's lowest corner x,y,z (m)", "", box->lo, &n, &set_lo));
-  PetscCall(PetscOptionsRealArray("-hc_box_max", "The box's highest corner x,y,z (m)", "", box->hi, &m, &set_hi));
-  PetscCall(ClothContactOptions(PetscOptionsObject, cloth, "box", &box->contact));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_box_min", "The box's lowest corner x,y,z (m)", "x,y,z", box->lo, NULL));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_box_max", "The box's highest corner x,y,z (m)", "x,y,z", box->hi, NULL));
+  PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "box", &box->contact));
   PetscOptionsEnd();
-  PetscCheck(!set_lo || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_box_min takes 3 values x,y,z, not %" PetscInt_FMT, n);
-  PetscCheck(!set_hi || m == 3, comm, PETSC_ERR_USER_INPUT, "-hc_box_max takes 3 values x,y,z, not %" PetscInt_FMT, m);
   for (PetscInt k = 0; k < 3; k++) PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT, "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k], (double)box->hi[k]);
   e->ctx       = box;
   e->clearance = Clearance_Box;

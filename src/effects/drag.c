@@ -34,9 +34,8 @@ PetscErrorCode ClothEffectCreate_Drag(Cloth cloth, ClothEffect e)
   PetscCall(PetscNew(&drag));
   drag->c = 0.5;
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Air drag effect", "Cloth");
-  PetscCall(PetscOptionsReal("-hc_drag_coefficient", "Linear air drag per unit mass c (1/s): f = -c m v", "", drag->c, &drag->c, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_drag_coefficient", "Linear air drag per unit mass c (1/s): f = -c m v", CLOTH_NONNEGATIVE, &drag->c, NULL));
   PetscOptionsEnd();
-  PetscCheck(drag->c >= 0 && !PetscIsInfOrNanReal(drag->c), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_drag_coefficient must be finite and non-negative, not %g", (double)drag->c);
   e->ctx         = drag;
   e->addforces   = AddForces_Drag;
   e->addjacobian = AddJacobian_Drag;

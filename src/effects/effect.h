@@ -3,7 +3,8 @@
 #ifndef CLOTH_EFFECT_H
 #define CLOTH_EFFECT_H
 
-#include "../clothimpl.h"
+#include "clothimpl.h"
+#include "parallel/parallel.h"
 
 /* A collider's shape, as the output's /colliders/<name> group describes it (docs/output.md):
    a type and up to four named real arrays stored as attributes */
@@ -43,5 +44,19 @@ PETSC_INTERN PetscErrorCode ClothEffectCreate_Wind(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Plane(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Sphere(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Box(Cloth, ClothEffect);
+
+/* the list (effects.c) */
+PETSC_INTERN PetscErrorCode ClothEffectsCreate(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsRegisteredName(PetscInt, const char **);
+PETSC_INTERN PetscErrorCode ClothEffectsAddForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *, const PetscBool *);
+PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
+PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth, const ClothContactKind *);
+PETSC_INTERN PetscErrorCode ClothEffectsHaveColliders(Cloth, PetscBool *);
+PETSC_INTERN void           ClothEffectsClearance(Cloth, const PetscReal[3], PetscReal *, PetscReal[3], PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsTestJacobian(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsWriteShapes(Cloth, PetscErrorCode (*)(Cloth, const char *, const void *, void *), void *);
+PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);
 
 #endif

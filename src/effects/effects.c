@@ -1,5 +1,5 @@
 /* The list of effects, built from -hc_effects: exactly the effects the scene names */
-#include "collide.h"
+#include "collider.h"
 
 static const struct {
   const char *name;
@@ -12,6 +12,14 @@ static const struct {
   {"sphere",  ClothEffectCreate_Sphere },
   {"box",     ClothEffectCreate_Box    },
 };
+
+/* The k-th registered effect's name, NULL past the last: each effect's options start with hc_NAME */
+PetscErrorCode ClothEffectsRegisteredName(PetscInt k, const char **name)
+{
+  PetscFunctionBegin;
+  *name = k >= 0 && k < (PetscInt)PETSC_STATIC_ARRAY_LENGTH(registry) ? registry[k].name : NULL;
+  PetscFunctionReturn(0);
+}
 
 PetscErrorCode ClothEffectsCreate(Cloth cloth)
 {
@@ -28,7 +36,7 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
   }
   names[0] = NULL;
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Effects", "Cloth");
-  PetscCall(PetscOptionsStringArray("-hc_effects", "Effects the scene calls for, comma separated, or none", "", names, &n, &set));
+  PetscCall(ClothOptionsStringArray(PetscOptionsObject, "-hc_effects", "Effects the scene calls for, comma separated, or none", names, &n, &set));
   PetscOptionsEnd();
   if (!set) {
     PetscCall(PetscStrallocpy("gravity", &names[0]));
@@ -59,9 +67,9 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-/* implicit_only: only the effects with a Jacobian, and only on the implicit particles (what the
-   implicit rows hold) */
-PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, PetscBool implicit_only)
+/* only (NULL: every effect on every particle): only the effects with a Jacobian, and only on the
+   owned particles it marks (the implicit ones: what the implicit rows hold) */
+PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, const PetscBool *only)
 {
   const PetscInt nl = cloth->nlocal;
   PetscReal     *fe = NULL;
@@ -69,14 +77,14 @@ PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const Pets
   PetscFunctionBegin;
   for (ClothEffect e = cloth->effects; e; e = e->next) {
     if (!e->addforces) continue; /* a collider only constrains */
-    if (implicit_only && !e->addjacobian) continue;
+    if (only && !e->addjacobian) continue;
     PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
-    if (implicit_only) {
+    if (only) {
       if (!fe) PetscCall(PetscMalloc1(3 * nl, &fe));
       PetscCall(PetscArrayzero(fe, 3 * nl));
       PetscCall(e->addforces(e, cloth, x, v, fe));
       for (PetscInt l = 0; l < nl; l++)
-        if (cloth->implicit_particle[l])
+        if (only[l])
           for (PetscInt c = 0; c < 3; c++) f[3 * l + c] += fe[3 * l + c];
     } else PetscCall(e->addforces(e, cloth, x, v, f));
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
@@ -131,8 +139,8 @@ void ClothEffectsClearance(Cloth cloth, const PetscReal x[3], PetscReal *d, Pets
 }
 
 /* After the update: each collider in turn pushes the free particles inside it out and takes the
-   velocity into it (collide.h) */
-PetscErrorCode ClothEffectsConstrain(Cloth cloth)
+   velocity into it (collider.h) */
+PetscErrorCode ClothEffectsConstrain(Cloth cloth, const ClothContactKind *held)
 {
   PetscScalar *x, *v;
   PetscBool    any;
@@ -150,8 +158,8 @@ PetscErrorCode ClothEffectsConstrain(Cloth cloth)
 
       if (cloth->pinned[l]) continue;
       e->clearance(e, &x[3 * l], &d, n);
-      /* a particle the solve held (contact.c) has had its friction */
-      if (d < 0) ClothContactResolve(cloth->contact_kind && cloth->contact_kind[l] ? 0 : e->friction, cloth->dt, -d, n, &x[3 * l], &v[3 * l]);
+      /* a particle the solve held (held: contact/constraints.c) has had its friction */
+      if (d < 0) ClothColliderResolve(held && held[l] ? 0 : e->friction, cloth->dt, -d, n, &x[3 * l], &v[3 * l]);
     }
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
   }

@@ -27,17 +27,13 @@ static PetscErrorCode Energy_Gravity(ClothEffect e, Cloth cloth, const PetscReal
 PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
 {
   Gravity  *grav;
-  PetscInt  n = 3;
-  PetscBool set;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&grav));
   grav->g[2] = -9.81;
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Gravity effect", "Cloth");
-  PetscCall(PetscOptionsRealArray("-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "", grav->g, &n, &set));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "gx,gy,gz", grav->g, NULL));
   PetscOptionsEnd();
-  PetscCheck(!set || n == 3, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_gravity takes 3 values gx,gy,gz, not %" PetscInt_FMT, n);
-  for (PetscInt c = 0; c < 3; c++) PetscCheck(PetscIsNormalReal(grav->g[c]) || grav->g[c] == 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_gravity: component %" PetscInt_FMT " is %g, not a finite number", c, (double)grav->g[c]);
   e->ctx       = grav;
   e->addforces = AddForces_Gravity;
   e->energy    = Energy_Gravity;

@@ -1,9 +1,9 @@
 /* A plane collider (the ground, or an incline): particles stay on the side its normal points to */
-#include "collide.h"
+#include "collider.h"
 
 typedef struct {
   PetscReal    point[3], n[3];
-  ClothContact contact;
+  ClothColliderSurface contact;
 } Plane;
 
 static void Clearance_Plane(ClothEffect e, const PetscReal x[3], PetscReal *d, PetscReal n[3])
@@ -36,8 +36,6 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
   Plane    *plane;
-  PetscInt  n = 3, m = 3;
-  PetscBool set_point, set_normal;
   PetscReal len;
 
   PetscFunctionBegin;
@@ -45,18 +43,13 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   plane->point[2] = -1.5;
   plane->n[2]     = 1;
   PetscOptionsBegin(comm, NULL, "Plane collider", "Cloth");
-  PetscCall(PetscOptionsRealArray("-hc_plane_point", "A point of the plane x,y,z (m)", "", plane->point, &n, &set_point));
-  PetscCall(PetscOptionsRealArray("-hc_plane_normal", "The plane's normal nx,ny,nz, towards the side particles stay on", "", plane->n, &m, &set_normal));
-  PetscCall(ClothContactOptions(PetscOptionsObject, cloth, "plane", &plane->contact));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_point", "A point of the plane x,y,z (m)", "x,y,z", plane->point, NULL));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_normal", "The plane's normal nx,ny,nz, towards the side particles stay on", "nx,ny,nz", plane->n, NULL));
+  PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "plane", &plane->contact));
   PetscOptionsEnd();
-  PetscCheck(!set_point || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_plane_point takes 3 values x,y,z, not %" PetscInt_FMT, n);
-  PetscCheck(!set_normal || m == 3, comm, PETSC_ERR_USER_INPUT, "-hc_plane_normal takes 3 values nx,ny,nz, not %" PetscInt_FMT, m);
   len = PetscSqrtReal(plane->n[0] * plane->n[0] + plane->n[1] * plane->n[1] + plane->n[2] * plane->n[2]);
   PetscCheck(len > 0 && !PetscIsInfOrNanReal(len), comm, PETSC_ERR_USER_INPUT, "-hc_plane_normal must be a finite, non-zero vector");
-  for (PetscInt k = 0; k < 3; k++) {
-    PetscCheck(!PetscIsInfOrNanReal(plane->point[k]), comm, PETSC_ERR_USER_INPUT, "-hc_plane_point: component %" PetscInt_FMT " is not finite", k);
-    plane->n[k] /= len;
-  }
+  for (PetscInt k = 0; k < 3; k++) plane->n[k] /= len;
   e->ctx       = plane;
   e->clearance = Clearance_Plane;
   e->friction  = plane->contact.friction;

@@ -1,9 +1,9 @@
 /* A sphere collider: particles stay outside it */
-#include "collide.h"
+#include "collider.h"
 
 typedef struct {
   PetscReal    center[3], radius;
-  ClothContact contact;
+  ClothColliderSurface contact;
 } Sphere;
 
 static void Clearance_Sphere(ClothEffect e, const PetscReal x[3], PetscReal *d, PetscReal n[3])
@@ -37,8 +37,6 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
   Sphere   *sphere;
-  PetscInt  n = 3;
-  PetscBool set;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&sphere));
@@ -47,13 +45,10 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   sphere->center[2] = -0.8;
   sphere->radius    = 0.25;
   PetscOptionsBegin(comm, NULL, "Sphere collider", "Cloth");
-  PetscCall(PetscOptionsRealArray("-hc_sphere_center", "Centre of the sphere x,y,z (m)", "", sphere->center, &n, &set));
-  PetscCall(PetscOptionsReal("-hc_sphere_radius", "Radius of the sphere (m)", "", sphere->radius, &sphere->radius, NULL));
-  PetscCall(ClothContactOptions(PetscOptionsObject, cloth, "sphere", &sphere->contact));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_sphere_center", "Centre of the sphere x,y,z (m)", "x,y,z", sphere->center, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_sphere_radius", "Radius of the sphere (m)", CLOTH_POSITIVE, &sphere->radius, NULL));
+  PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "sphere", &sphere->contact));
   PetscOptionsEnd();
-  PetscCheck(!set || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_sphere_center takes 3 values x,y,z, not %" PetscInt_FMT, n);
-  for (PetscInt k = 0; k < 3; k++) PetscCheck(!PetscIsInfOrNanReal(sphere->center[k]), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_center: component %" PetscInt_FMT " is not finite", k);
-  PetscCheck(sphere->radius > 0 && !PetscIsInfOrNanReal(sphere->radius), comm, PETSC_ERR_USER_INPUT, "-hc_sphere_radius must be finite and positive, not %g", (double)sphere->radius);
   e->ctx       = sphere;
   e->clearance = Clearance_Sphere;
   e->friction  = sphere->contact.friction;

@@ -24,7 +24,7 @@ static void WindAt(const Wind *wind, PetscReal t, PetscReal w[3])
    the relative air velocity. False when it has no owned corner or no area. */
 static PetscBool TriangleAt(Cloth cloth, const PetscReal *x, const PetscReal *v, const PetscReal w[3], PetscInt f, PetscInt tri, PetscInt corner[3], PetscReal *A, PetscReal n[3], PetscReal *un)
 {
-  const PetscInt *face = &cloth->lfaces[cloth->face_size * f];
+  const PetscInt *face = &cloth->layout.lfaces[cloth->layout.face_size * f];
   PetscReal       e1[3], e2[3], N[3];
 
   corner[0] = face[0];
@@ -57,8 +57,8 @@ static PetscErrorCode Accumulate(ClothEffect e, Cloth cloth, const PetscReal *x,
 
   PetscFunctionBegin;
   WindAt(wind, cloth->time, w);
-  for (PetscInt face = 0; face < cloth->nlfaces; face++)
-    for (PetscInt tri = 0; tri < cloth->face_size - 2; tri++) {
+  for (PetscInt face = 0; face < cloth->layout.nlfaces; face++)
+    for (PetscInt tri = 0; tri < cloth->layout.face_size - 2; tri++) {
       PetscInt  corner[3];
       PetscReal A, n[3], un;
 
@@ -93,8 +93,6 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
 {
   MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
   Wind     *wind;
-  PetscInt  n = 3;
-  PetscBool set;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&wind));
@@ -102,17 +100,12 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
   wind->w0[1] = 5;
   wind->c     = 0.5;
   PetscOptionsBegin(comm, NULL, "Wind effect", "Cloth");
-  PetscCall(PetscOptionsRealArray("-hc_wind_velocity", "Mean wind velocity wx,wy,wz (m/s)", "", wind->w0, &n, &set));
-  PetscCheck(!set || n == 3, comm, PETSC_ERR_USER_INPUT, "-hc_wind_velocity takes 3 values wx,wy,wz, not %" PetscInt_FMT, n);
-  PetscCall(PetscOptionsReal("-hc_wind_coefficient", "Aerodynamic coefficient c (kg/(m^2 s)): F = c A (n.u) n per triangle", "", wind->c, &wind->c, NULL));
-  PetscCall(PetscOptionsReal("-hc_wind_gust_amplitude", "Gusts: w(t) = w0 (1 + a sin(2 pi f t)), the relative amplitude a", "", wind->gust_amplitude, &wind->gust_amplitude, NULL));
-  PetscCall(PetscOptionsReal("-hc_wind_gust_frequency", "Gusts: their frequency f (Hz)", "", wind->gust_frequency, &wind->gust_frequency, NULL));
-  PetscCall(PetscOptionsBool("-hc_wind_implicit", "Put the wind's velocity Jacobian into the implicit rows", "", wind->implicit, &wind->implicit, NULL));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_wind_velocity", "Mean wind velocity wx,wy,wz (m/s)", "wx,wy,wz", wind->w0, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_coefficient", "Aerodynamic coefficient c (kg/(m^2 s)): F = c A (n.u) n per triangle", CLOTH_NONNEGATIVE, &wind->c, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_gust_amplitude", "Gusts: w(t) = w0 (1 + a sin(2 pi f t)), the relative amplitude a", CLOTH_ANY, &wind->gust_amplitude, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_gust_frequency", "Gusts: their frequency f (Hz)", CLOTH_NONNEGATIVE, &wind->gust_frequency, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_wind_implicit", "Put the wind's velocity Jacobian into the implicit rows", &wind->implicit, NULL));
   PetscOptionsEnd();
-  for (PetscInt k = 0; k < 3; k++) PetscCheck(!PetscIsInfOrNanReal(wind->w0[k]), comm, PETSC_ERR_USER_INPUT, "-hc_wind_velocity: component %" PetscInt_FMT " is not finite", k);
-  PetscCheck(wind->c >= 0 && !PetscIsInfOrNanReal(wind->c), comm, PETSC_ERR_USER_INPUT, "-hc_wind_coefficient must be finite and non-negative, not %g", (double)wind->c);
-  PetscCheck(!PetscIsInfOrNanReal(wind->gust_amplitude), comm, PETSC_ERR_USER_INPUT, "-hc_wind_gust_amplitude must be finite, not %g", (double)wind->gust_amplitude);
-  PetscCheck(wind->gust_frequency >= 0 && !PetscIsInfOrNanReal(wind->gust_frequency), comm, PETSC_ERR_USER_INPUT, "-hc_wind_gust_frequency must be finite and non-negative, not %g", (double)wind->gust_frequency);
   e->ctx         = wind;
   e->addforces   = AddForces_Wind;
   e->addjacobian = wind->implicit ? AddJacobian_Wind : NULL;

@@ -1,0 +1,187 @@
+/* Setters and getters of the Cloth object */
+#include "cloth.h"
+#include "system/system.h"
+#include "model/model.h"
+
+PetscErrorCode ClothSetTimeStep(Cloth cloth, PetscReal dt)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(dt > 0 && !PetscIsInfOrNanReal(dt), PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Time step must be finite and positive, not %g", (double)dt);
+  cloth->dt = dt;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSetSteps(Cloth cloth, PetscInt steps)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(steps > 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Steps must be positive, not %" PetscInt_FMT, steps);
+  cloth->steps = steps;
+  PetscFunctionReturn(0);
+}
+
+/* The -hc_steps total that ClothRun goes to */
+PetscErrorCode ClothGetSteps(Cloth cloth, PetscInt *steps)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *steps = cloth->steps;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetTime(Cloth cloth, PetscReal *time, PetscInt *step)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  if (time) *time = cloth->time;
+  if (step) *step = cloth->step;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetStats(Cloth cloth, ClothStats *stats)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *stats = cloth->stats;
+  PetscFunctionReturn(0);
+}
+
+/* Particles and springs per family of the whole cloth (after ClothSetUp) */
+PetscErrorCode ClothGetCounts(Cloth cloth, PetscInt *np, PetscInt counts[CLOTH_NUM_FAMILIES])
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first");
+  if (np) *np = cloth->layout.np_global;
+  if (counts)
+    for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) counts[f] = cloth->layout.counts[f];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetKSP(Cloth cloth, KSP *ksp)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *ksp = cloth->system->ksp;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetMatrix(Cloth cloth, Mat *A)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *A = cloth->system->A;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetPositions(Cloth cloth, Vec *X)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *X = cloth->X;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothRestorePositions(Cloth cloth, Vec *X)
+{
+  PetscFunctionBegin;
+  *X = NULL;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetVelocities(Cloth cloth, Vec *V)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  *V = cloth->V;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothRestoreVelocities(Cloth cloth, Vec *V)
+{
+  PetscFunctionBegin;
+  *V = NULL;
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Natural(Cloth cloth, Vec v, Vec *nat)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDuplicate(cloth->layout.natural, nat));
+  PetscCall(VecScatterBegin(cloth->layout.to_natural, v, *nat, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(cloth->layout.to_natural, v, *nat, INSERT_VALUES, SCATTER_FORWARD));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetNaturalPositions(Cloth cloth, Vec *X)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(Natural(cloth, cloth->X, X));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetNaturalVelocities(Cloth cloth, Vec *V)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(Natural(cloth, cloth->V, V));
+  PetscFunctionReturn(0);
+}
+
+/* A mesh of the caller's instead of the grid: the same on every rank */
+PetscErrorCode ClothSetParticles(Cloth cloth, PetscInt np, const PetscReal X[], const PetscReal mass[])
+{
+  ClothMesh *mesh = &cloth->mesh;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(!cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Set the particles before ClothSetUp");
+  PetscCheck(np > 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Need at least one particle, not %" PetscInt_FMT, np);
+  PetscCall(ClothMeshDestroy(mesh));
+  mesh->np = np;
+  PetscCall(PetscMalloc3(3 * np, &mesh->X, np, &mesh->mass, np, &mesh->pinned));
+  for (PetscInt p = 0; p < np; p++) {
+    for (PetscInt c = 0; c < 3; c++) {
+      PetscCheck(!PetscIsInfOrNanReal(X[3 * p + c]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Particle %" PetscInt_FMT " has a non-finite coordinate", p);
+      mesh->X[3 * p + c] = X[3 * p + c];
+    }
+    mesh->mass[p]   = mass[p];
+    mesh->pinned[p] = PETSC_FALSE;
+  }
+  cloth->shape.user_mesh = PETSC_TRUE;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSetSprings(Cloth cloth, PetscInt ns, const PetscInt ends[], const ClothSpringFamily family[])
+{
+  ClothMesh *mesh = &cloth->mesh;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(cloth->shape.user_mesh, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetParticles first");
+  PetscCall(PetscFree2(mesh->ends, mesh->family));
+  PetscCall(PetscMalloc2(2 * ns, &mesh->ends, ns, &mesh->family));
+  for (PetscInt s = 0; s < ns; s++) {
+    const PetscInt a = ends[2 * s], b = ends[2 * s + 1];
+
+    PetscCheck(a >= 0 && a < mesh->np && b >= 0 && b < mesh->np && a != b, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Spring %" PetscInt_FMT " joins particles %" PetscInt_FMT " and %" PetscInt_FMT ": need two different particles in 0..%" PetscInt_FMT, s, a, b, mesh->np - 1);
+    mesh->ends[2 * s]     = a;
+    mesh->ends[2 * s + 1] = b;
+    mesh->family[s]       = family[s];
+  }
+  mesh->ns = ns;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSetPinned(Cloth cloth, PetscInt n, const PetscInt idx[])
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(PetscFree(cloth->pins.indices));
+  PetscCall(PetscMalloc1(n, &cloth->pins.indices));
+  PetscCall(PetscArraycpy(cloth->pins.indices, idx, n));
+  cloth->pins.n = n;
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,327 @@
+/* The Cloth object's life cycle: the package, create, options, set-up and destroy. The run loop is
+   run.c, the viewer view.c; each phase's state is its sub-object's (docs/method.md). */
+#include "cloth.h"
+#include "model/model.h"
+#include "parallel/parallel.h"
+#include "split/split.h"
+#include "system/system.h"
+#include "contact/contact.h"
+#include "integrators/integrators.h"
+#include "effects/effect.h"
+#include "io/io.h"
+#include <unistd.h>
+
+PetscClassId  CLOTH_CLASSID;
+PetscLogStage CLOTH_StageFirst, CLOTH_StageSteps;
+PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton;
+
+const char *const        ClothSpringFamilies[] = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
+static const char *const ClothOrient[]         = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
+static PetscBool         ClothPackageInitialized = PETSC_FALSE;
+
+/*@C
+  ClothInitializePackage - registers the Cloth class, its integrators and its log events; called by
+  ClothCreate, once. The library never calls PetscInitialize itself, so Python can load it.
+@*/
+PetscErrorCode ClothInitializePackage(void)
+{
+  PetscFunctionBegin;
+  if (ClothPackageInitialized) PetscFunctionReturn(0);
+  ClothPackageInitialized = PETSC_TRUE;
+  PetscCall(PetscClassIdRegister("Cloth", &CLOTH_CLASSID));
+  PetscCall(ClothRegisterAll());
+  /* the first step builds the matrix and the solver: a stage of its own keeps it out of the steady state */
+  PetscCall(PetscLogStageRegister("Cloth first step", &CLOTH_StageFirst));
+  PetscCall(PetscLogStageRegister("Cloth steps", &CLOTH_StageSteps));
+  PetscCall(PetscLogEventRegister("ClothStep", CLOTH_CLASSID, &CLOTH_Step));
+  PetscCall(PetscLogEventRegister("ClothForces", CLOTH_CLASSID, &CLOTH_Forces));
+  PetscCall(PetscLogEventRegister("ClothCriterion", CLOTH_CLASSID, &CLOTH_Criterion));
+  PetscCall(PetscLogEventRegister("ClothSubregions", CLOTH_CLASSID, &CLOTH_Subregions));
+  PetscCall(PetscLogEventRegister("ClothAssembly", CLOTH_CLASSID, &CLOTH_Assembly));
+  PetscCall(PetscLogEventRegister("ClothSolve", CLOTH_CLASSID, &CLOTH_Solve));
+  PetscCall(PetscLogEventRegister("ClothNewton", CLOTH_CLASSID, &CLOTH_Newton));
+  PetscCall(PetscLogEventRegister("ClothGhostExch", CLOTH_CLASSID, &CLOTH_Ghost));
+  PetscCall(PetscLogEventRegister("ClothOutput", CLOTH_CLASSID, &CLOTH_Output));
+  PetscCall(PetscRegisterFinalize(ClothFinalizePackage));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothFinalizePackage(void)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothRegisterAllReset());
+  ClothPackageInitialized = PETSC_FALSE;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
+{
+  Cloth c;
+
+  PetscFunctionBegin;
+  PetscValidPointer(cloth, 2);
+  PetscCall(ClothInitializePackage());
+  PetscCall(PetscHeaderCreate(c, CLOTH_CLASSID, "Cloth", "Mass-spring cloth", "Cloth", comm, ClothDestroy, ClothView));
+  c->dt                                = 1e-3;
+  c->steps                             = 2000;
+  c->shape.nx = c->shape.ny            = 32;
+  c->shape.width = c->shape.height     = 1.0;
+  c->shape.density                     = 0.2;
+  c->shape.initial_stretch             = 1.0;
+  c->mat.family[CLOTH_STRUCTURAL]      = (ClothSpringMaterial){25.0, 250.0, 0.005};
+  c->mat.family[CLOTH_SHEAR]           = (ClothSpringMaterial){10.0, 10.0, 0.005};
+  c->mat.family[CLOTH_BENDING]         = (ClothSpringMaterial){0.5, 0.5, 0.005};
+  c->mat.compression_ahead             = PETSC_TRUE;
+  c->run.output_every                  = 20;
+  c->run.restart_step                  = -1;
+  /* a terminal, but not under mpiexec: Open MPI gives every rank a pseudo-terminal as stdout,
+     even when the job's output goes to a file, and the line would fill batch logs */
+  c->run.progress             = (PetscBool)(isatty(STDOUT_FILENO) && !getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMI_RANK"));
+  c->layout.reverse_forces    = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
+  PetscCall(PetscStrncpy(c->run.output, "hycloth.h5", sizeof(c->run.output)));
+  PetscCall(PetscStrncpy(c->pins.names, "top_left,top_right", sizeof(c->pins.names)));
+  PetscCall(ClothSplitCreate(&c->split));
+  PetscCall(ClothSystemCreate(&c->system));
+  PetscCall(ClothNewtonCreate(&c->newton));
+  PetscCall(ClothContactCreate(&c->contact));
+  PetscCall(ClothBlowupCreate(&c->blowup));
+  PetscCall(ClothSetType(c, CLOTHHYBRID));
+  *cloth = c;
+  PetscFunctionReturn(0);
+}
+
+/* The grid, the mesh file and the initial state */
+static PetscErrorCode ShapeSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  MPI_Comm           comm  = PetscObjectComm((PetscObject)cloth);
+  ClothShapeOptions *shape = &cloth->shape;
+  PetscInt           orient = shape->horizontal;
+  PetscBool          set;
+
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)", shape->mesh_file, sizeof(shape->mesh_file), &set));
+  PetscCheck(!set || shape->mesh_file[0], comm, PETSC_ERR_USER_INPUT, "-hc_mesh needs a file name (a Wavefront OBJ file)");
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_nx", "Grid particles along the width", PETSC_MIN_INT, &shape->nx, NULL));
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_ny", "Grid particles along the height", PETSC_MIN_INT, &shape->ny, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_width", "Cloth width (m)", CLOTH_UNCHECKED, &shape->width, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_height", "Cloth height (m)", CLOTH_UNCHECKED, &shape->height, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_density", "Areal density (kg/m^2); each particle carries the area nearest to it", CLOTH_UNCHECKED, &shape->density, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_mass", "Mass of every particle (kg); overrides -hc_density", CLOTH_UNCHECKED, &shape->particle_mass, &set));
+  PetscCheck(!set || shape->particle_mass > 0, comm, PETSC_ERR_USER_INPUT, "-hc_mass must be a finite positive number, not %g", (double)shape->particle_mass);
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_orientation", "Grid hanging in the x-z plane or lying in the x-y plane", ClothOrient, 2, &orient, NULL));
+  shape->horizontal = (PetscBool)orient;
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_origin", "Position of particle (0,0), the top-left corner: x,y,z (m)", "x,y,z", shape->origin, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_initial_stretch", "Initial positions: the rest shape scaled by this factor about its centroid", CLOTH_POSITIVE, &shape->initial_stretch, NULL));
+  if (!shape->user_mesh && !shape->mesh_file[0]) { /* the grid's own options */
+    PetscCheck(shape->nx >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_nx must be at least 2, not %" PetscInt_FMT, shape->nx);
+    PetscCheck(shape->ny >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_ny must be at least 2, not %" PetscInt_FMT, shape->ny);
+    PetscCheck((PetscReal)shape->nx * shape->ny < PETSC_MAX_INT / 16, comm, PETSC_ERR_USER_INPUT, "-hc_nx %" PetscInt_FMT " x -hc_ny %" PetscInt_FMT " is too many particles for 32-bit indices", shape->nx, shape->ny);
+    PetscCheck(!PetscIsInfOrNanReal(shape->width) && shape->width > 0, comm, PETSC_ERR_USER_INPUT, "-hc_width must be a finite positive number, not %g", (double)shape->width);
+    PetscCheck(!PetscIsInfOrNanReal(shape->height) && shape->height > 0, comm, PETSC_ERR_USER_INPUT, "-hc_height must be a finite positive number, not %g", (double)shape->height);
+  }
+  if (!shape->user_mesh && shape->particle_mass <= 0) PetscCheck(!PetscIsInfOrNanReal(shape->density) && shape->density > 0, comm, PETSC_ERR_USER_INPUT, "-hc_density must be a finite positive number, not %g", (double)shape->density);
+  PetscFunctionReturn(0);
+}
+
+/* The cloth's materials (its regions' start from them) */
+static PetscErrorCode MaterialsSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  MPI_Comm             comm = PetscObjectComm((PetscObject)cloth);
+  ClothSpringMaterial *m    = cloth->mat.family;
+  PetscBool            set;
+
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_ks", "Structural stretch stiffness (N/m)", CLOTH_POSITIVE, &m[CLOTH_STRUCTURAL].k, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kc", "Structural compression stiffness (N/m)", CLOTH_POSITIVE, &m[CLOTH_STRUCTURAL].kc, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kshear", "Shear spring stiffness (N/m)", CLOTH_NONNEGATIVE, &m[CLOTH_SHEAR].k, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kbend", "Bending spring stiffness (N/m); 0 makes bending springs inert", CLOTH_NONNEGATIVE, &m[CLOTH_BENDING].k, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kd", "Damping coefficient along every spring (N s/m)", CLOTH_NONNEGATIVE, &m[CLOTH_STRUCTURAL].kd, &set));
+  if (set) m[CLOTH_SHEAR].kd = m[CLOTH_BENDING].kd = m[CLOTH_STRUCTURAL].kd;
+  m[CLOTH_SHEAR].kc   = m[CLOTH_SHEAR].k;
+  m[CLOTH_BENDING].kc = m[CLOTH_BENDING].k;
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_compression_ahead", "A stretched structural spring the step will compress gets the compressed Jacobian (ours; false runs the paper's step as written)", &cloth->mat.compression_ahead, NULL));
+  PetscCall(ClothRegionsSetFromOptions(PetscOptionsObject, cloth));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode PinsSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  PetscInt  pins[4096], npin = (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins);
+  PetscBool set;
+
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", cloth->pins.names, sizeof(cloth->pins.names), &set));
+  /* the names are the grid's corners and edges: a mesh file pins by -hc_pin_indices only */
+  if (cloth->shape.mesh_file[0] && !set) PetscCall(PetscStrncpy(cloth->pins.names, "none", sizeof(cloth->pins.names)));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_pin_velocity", "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "vx,vy,vz", cloth->pins.velocity, NULL));
+  PetscCall(ClothOptionsIntArray(PetscOptionsObject, "-hc_pin_indices", "Pinned particles by input index", pins, &npin, &set));
+  if (set) PetscCall(ClothSetPinned(cloth, npin, pins));
+  PetscFunctionReturn(0);
+}
+
+/* What the run writes and prints */
+static PetscErrorCode RunSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  MPI_Comm         comm = PetscObjectComm((PetscObject)cloth);
+  ClothRunOptions *run  = &cloth->run;
+  char             output[PETSC_MAX_PATH_LEN];
+  PetscBool        set, none, checkpoint_every_set;
+
+  PetscFunctionBegin;
+  PetscCall(PetscStrncpy(output, run->output, sizeof(output)));
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_output", "HDF5 output file (an XDMF file is written beside it); none for no output", output, sizeof(output), NULL));
+  PetscCall(PetscStrcmp(output, "none", &none));
+  PetscCall(PetscStrncpy(run->output, none ? "" : output, sizeof(run->output)));
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_output_every", "Write positions and velocities every K steps", 1, &run->output_every, NULL));
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_checkpoint", "Checkpoint file: the whole state, replaced atomically every -hc_checkpoint_every steps and at the end", run->checkpoint, sizeof(run->checkpoint), &set));
+  PetscCheck(!set || run->checkpoint[0], comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint needs a file name");
+  if (!run->checkpoint_every) run->checkpoint_every = run->output_every;
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_checkpoint_every", "Write the checkpoint every K steps (default: -hc_output_every)", 1, &run->checkpoint_every, &checkpoint_every_set));
+  if (!checkpoint_every_set) run->checkpoint_every = run->output_every;
+  /* a checkpoint at an output step only: the output file then holds every step up to it, and a restart appends to it */
+  PetscCheck(!run->checkpoint[0] || !run->output[0] || run->checkpoint_every % run->output_every == 0, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint_every %" PetscInt_FMT " must be a multiple of -hc_output_every %" PetscInt_FMT, run->checkpoint_every, run->output_every);
+  if (run->checkpoint[0] && run->output[0]) {
+    PetscCall(PetscStrcmp(run->checkpoint, run->output, &set));
+    PetscCheck(!set, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint %s must not be the -hc_output file", run->checkpoint);
+  }
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_restart", "Resume from this checkpoint file (written by -hc_checkpoint) with the run's own options", run->restart, sizeof(run->restart), &set));
+  PetscCheck(!set || run->restart[0], comm, PETSC_ERR_USER_INPUT, "-hc_restart needs a file name (a checkpoint written by -hc_checkpoint)");
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_monitor", "Print a line per output step", &run->monitor, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_view", "Print the set-up", &run->view, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_progress", "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)", &run->progress, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_test_jacobian", "Check the effects' Jacobian blocks against finite differences at set-up", &run->test_jacobian, NULL));
+  PetscFunctionReturn(0);
+}
+
+/* How the cloth is shared among ranks */
+static PetscErrorCode LayoutSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  const char *const modes[] = {"redundant", "reverse"}; /* index = reverse_forces */
+  PetscInt          mode    = cloth->layout.reverse_forces, part = cloth->layout.partitioner;
+
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ghost_forces", "Springs across ranks: computed on both ranks (redundant), or once and the ghost share added back (reverse)", modes, 2, &mode, NULL));
+  cloth->layout.reverse_forces = (PetscBool)mode;
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)", ClothPartitioners, 4, &part, NULL));
+  cloth->layout.partitioner = (ClothPartitioner)part;
+  PetscFunctionReturn(0);
+}
+
+/*@
+  ClothSetFromOptions - reads the -hc_ options (listed by -help) and the effects the scene names
+
+  Options Database Keys: see the option table in docs/options.md, or run with -help
+@*/
+PetscErrorCode ClothSetFromOptions(Cloth cloth)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  char      type[256];
+  PetscBool set;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCall(ClothRegisterAll());
+  PetscObjectOptionsBegin((PetscObject)cloth);
+  PetscCall(ClothOptionsRecordKey("-hc_integrator"));
+  PetscCall(PetscOptionsFList("-hc_integrator", "Time integrator", "ClothSetType", ClothList, ((PetscObject)cloth)->type_name, type, sizeof(type), &set));
+  if (set) PetscCall(ClothSetType(cloth, type));
+  if (cloth->ops->setfromoptions) PetscCall(cloth->ops->setfromoptions(PetscOptionsObject, cloth));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_dt", "Time step h (s)", CLOTH_POSITIVE, &cloth->dt, NULL));
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_steps", "Number of time steps", 1, &cloth->steps, NULL));
+  PetscCall(ClothSplitSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(RunSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(ShapeSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(MaterialsSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(PinsSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(ClothSystemSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(ClothNewtonSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(ClothContactSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(ClothBlowupSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(LayoutSetFromOptions(PetscOptionsObject, cloth));
+  PetscOptionsEnd();
+
+  PetscCall(ClothEffectsDestroy(cloth));
+  PetscCall(ClothEffectsCreate(cloth));
+  PetscFunctionReturn(0);
+}
+
+/* The energies of the current state, its blow-up scale, and the state they are of */
+PetscErrorCode ClothInitialEnergies(Cloth cloth)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  PetscCall(ClothBlowupSetUp(cloth));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &cloth->blowup->initial_state[0]));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &cloth->blowup->initial_state[1]));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSetUp(Cloth cloth)
+{
+  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
+  PetscMPIInt rank;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  if (cloth->setupcalled) PetscFunctionReturn(0);
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (cloth->shape.mesh_file[0]) PetscCall(ClothMeshCreateOBJ(cloth, cloth->shape.mesh_file, &cloth->mesh));
+  else if (!cloth->shape.user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));
+  PetscCheck(cloth->mesh.np > 0, comm, PETSC_ERR_USER_INPUT, "The cloth has no particles");
+  cloth->layout.np_global     = cloth->mesh.np;
+  cloth->layout.nfaces_global = cloth->mesh.nfaces;
+  cloth->layout.face_size     = cloth->mesh.face_size;
+  for (PetscInt p = 0; p < cloth->mesh.np; p++) PetscCheck(!PetscIsInfOrNanReal(cloth->mesh.mass[p]) && cloth->mesh.mass[p] > 0, comm, PETSC_ERR_USER_INPUT, "particle mass must be a finite positive number, not %g", (double)cloth->mesh.mass[p]);
+  PetscCall(ClothMeshApplyRegions(cloth, &cloth->mesh));
+  PetscCall(ClothMeshApplyPins(cloth, &cloth->mesh));
+  cloth->layout.npinned_global = 0;
+  for (PetscInt p = 0; p < cloth->mesh.np; p++) cloth->layout.npinned_global += cloth->mesh.pinned[p];
+  for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) cloth->layout.counts[f] = 0;
+  for (PetscInt s = 0; s < cloth->mesh.ns; s++) cloth->layout.counts[cloth->mesh.family[s]]++;
+  PetscCall(ClothDistribute(cloth));
+  PetscCall(ClothSplitSetUp(cloth));
+  if (cloth->ops->setup) PetscCall(cloth->ops->setup(cloth));
+  PetscCall(ClothSystemSetUp(cloth));
+  PetscCall(ClothContactSetUp(cloth));
+  /* rank 0 keeps the whole mesh for the output file */
+  if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
+  PetscCall(ClothInitialEnergies(cloth));
+  if (cloth->run.restart[0]) PetscCall(ClothRestartRead(cloth));
+  cloth->setupcalled = PETSC_TRUE;
+  if (cloth->run.view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
+  if (cloth->run.test_jacobian) PetscCall(ClothEffectsTestJacobian(cloth));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothDestroy(Cloth *cloth)
+{
+  Cloth c;
+
+  PetscFunctionBegin;
+  if (!*cloth) PetscFunctionReturn(0);
+  c = *cloth;
+  PetscValidHeaderSpecific(c, CLOTH_CLASSID, 1);
+  if (--((PetscObject)c)->refct > 0) {
+    *cloth = NULL;
+    PetscFunctionReturn(0);
+  }
+  if (c->out) PetscCall(ClothOutputClose(c, PETSC_FALSE));
+  if (c->ops->destroy) PetscCall(c->ops->destroy(c));
+  PetscCall(ClothMeshDestroy(&c->mesh));
+  PetscCall(ClothLayoutDestroy(&c->layout));
+  PetscCall(PetscFree3(c->layout.input_of_global, c->mass, c->pinned));
+  PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.region));
+  PetscCall(PetscFree(c->pins.indices));
+  PetscCall(VecDestroy(&c->X));
+  PetscCall(VecDestroy(&c->V));
+  PetscCall(VecDestroy(&c->F));
+  PetscCall(ClothSplitDestroy(&c->split));
+  PetscCall(ClothSystemDestroy(&c->system));
+  PetscCall(ClothNewtonDestroy(&c->newton));
+  PetscCall(ClothContactDestroy(&c->contact));
+  PetscCall(ClothBlowupDestroy(&c->blowup));
+  PetscCall(ClothEffectsDestroy(c));
+  PetscCall(PetscHeaderDestroy(cloth));
+  PetscFunctionReturn(0);
+}

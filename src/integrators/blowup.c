@@ -1,0 +1,120 @@
+/* Blow-up detection. After every step the state must be finite and the kinetic energy must stay
+   below -hc_blowup_factor (default 10) times the cloth's energy scale: what it holds at the start
+   (its kinetic and elastic energy) plus what it could gain by falling its own size,
+   m_total 9.81 L, L the diagonal of its initial bounding box, plus, when its pins move at u, the
+   kinetic energy of the whole cloth swinging at 2u behind them, 2 m_total |u|^2 (without it a
+   cloth dragged at 10 m/s was stopped as a blow-up, tests/test_stability.py). A run that breaks either stops with
+   the step, the particle with the largest kappa, and the likely cause; the output keeps every
+   step before it, marked incomplete. */
+#include "integrators.h"
+#include "split/split.h"
+#include "parallel/parallel.h"
+
+PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **blowup)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscNew(blowup));
+  (*blowup)->factor = 10;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_blowup_factor", "Stop when the kinetic energy exceeds this many times the cloth's energy scale (docs/options.md)", CLOTH_POSITIVE, &cloth->blowup->factor, NULL));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothBlowupDestroy(struct _ClothBlowup **blowup)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(*blowup));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothBlowupSetUp(Cloth cloth)
+{
+  MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
+  const PetscScalar *x;
+  PetscReal          local[7] = {0, PETSC_MAX_REAL, PETSC_MAX_REAL, PETSC_MAX_REAL, -PETSC_MAX_REAL, -PETSC_MAX_REAL, -PETSC_MAX_REAL}, mass, lo[3], hi[3], L;
+
+  PetscFunctionBegin;
+  PetscCall(VecGetArrayRead(cloth->X, &x));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    local[0] += cloth->mass[l];
+    for (PetscInt c = 0; c < 3; c++) {
+      local[1 + c] = PetscMin(local[1 + c], x[3 * l + c]);
+      local[4 + c] = PetscMax(local[4 + c], x[3 * l + c]);
+    }
+  }
+  PetscCall(VecRestoreArrayRead(cloth->X, &x));
+  PetscCall(MPIU_Allreduce(&local[0], &mass, 1, MPIU_REAL, MPIU_SUM, comm));
+  PetscCall(MPIU_Allreduce(&local[1], lo, 3, MPIU_REAL, MPIU_MIN, comm));
+  PetscCall(MPIU_Allreduce(&local[4], hi, 3, MPIU_REAL, MPIU_MAX, comm));
+  L                   = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
+  cloth->blowup->energy_scale = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
+  /* in the pins' frame the cloth starts at -u, so in ours it can move at up to about 2u */
+  if (cloth->layout.npinned_global) cloth->blowup->energy_scale += 2 * mass * (PetscSqr(cloth->pins.velocity[0]) + PetscSqr(cloth->pins.velocity[1]) + PetscSqr(cloth->pins.velocity[2]));
+  PetscFunctionReturn(0);
+}
+
+/* The particle with the largest kappa, as (kappa, input index, k, kd, m) on every rank */
+static PetscErrorCode WorstParticle(Cloth cloth, PetscReal worst[5])
+{
+  const PetscInt nl = cloth->nlocal;
+  PetscReal     *kmax, *kdmax, mine[5] = {-1, -1, 0, 0, 0}, *all;
+  PetscMPIInt    size;
+
+  PetscFunctionBegin;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(PetscMalloc2(CLOTH_NUM_FAMILIES * nl, &kmax, CLOTH_NUM_FAMILIES * nl, &kdmax));
+  PetscCall(ClothFamilyStiffness(cloth, kmax, kdmax));
+  for (PetscInt l = 0; l < nl; l++) {
+    if (cloth->pinned[l]) continue;
+    for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) {
+      const PetscReal k = kmax[CLOTH_NUM_FAMILIES * l + f], kd = kdmax[CLOTH_NUM_FAMILIES * l + f], kappa = (cloth->dt / cloth->mass[l]) * (k * cloth->dt + 2 * kd);
+
+      if (kappa > mine[0]) {
+        mine[0] = kappa;
+        mine[1] = cloth->layout.input_of_global[l];
+        mine[2] = k;
+        mine[3] = kd;
+        mine[4] = cloth->mass[l];
+      }
+    }
+  }
+  PetscCall(PetscFree2(kmax, kdmax));
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
+  PetscCall(PetscMalloc1(5 * size, &all));
+  PetscCallMPI(MPI_Allgather(mine, 5, MPIU_REAL, all, 5, MPIU_REAL, PetscObjectComm((PetscObject)cloth)));
+  for (PetscInt c = 0; c < 5; c++) worst[c] = all[c];
+  for (PetscMPIInt r = 1; r < size; r++)
+    if (all[5 * r] > worst[0])
+      for (PetscInt c = 0; c < 5; c++) worst[c] = all[5 * r + c];
+  PetscCall(PetscFree(all));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothBlowupCheck(Cloth cloth)
+{
+  const ClothStats *s      = &cloth->stats;
+  const PetscBool   finite = (PetscBool)!PetscIsInfOrNanReal(s->kinetic_energy + s->potential_energy);
+  const PetscReal   bound  = cloth->blowup->factor * cloth->blowup->energy_scale;
+  PetscReal         worst[5];
+  char              what[256], cause[512];
+
+  PetscFunctionBegin;
+  if (finite && s->kinetic_energy <= bound) PetscFunctionReturn(0);
+  PetscCall(WorstParticle(cloth, worst));
+  if (finite) PetscCall(PetscSNPrintf(what, sizeof(what), "the kinetic energy %g J is above the bound %g J (-hc_blowup_factor %g)", (double)s->kinetic_energy, (double)bound, (double)cloth->blowup->factor));
+  else PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite"));
+  if (!ClothHasSystem(cloth) && worst[0] > cloth->split->threshold) {
+    /* the step at which that particle's kappa = (h/m)(k h + 2 kd) meets the threshold */
+    const PetscReal k = worst[2], kd = worst[3], m = worst[4], hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * cloth->split->threshold * m)) / (2 * k) : cloth->split->threshold * m / (2 * kd);
+
+    PetscCall(PetscSNPrintf(cause, sizeof(cause), "kappa = %.3g at particle %d with %s integration (its k = %g, kd = %g, m = %g); lower -hc_dt below %.3g, where kappa = %g, or use -hc_integrator hybrid", (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name, (double)k, (double)kd, (double)m, (double)hmax, (double)cloth->split->threshold));
+  } else {
+    PetscCall(PetscSNPrintf(cause, sizeof(cause), "the largest kappa is %.3g, at particle %d; with %s integration the linearised step is the likely cause: lower -hc_dt", (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name));
+  }
+  SETERRQ(PetscObjectComm((PetscObject)cloth), PETSC_ERR_FP, "Step %" PetscInt_FMT " (t = %g): %s. %s", cloth->step, (double)cloth->time, what, cause);
+}

@@ -1,0 +1,128 @@
+/* The one semi-implicit Euler step shared by `explicit`, `implicit` and `hybrid`: they differ only
+   in which springs their split op sends into the matrix. With no implicit spring it is exactly
+   symplectic Euler, v' = v + h f/m, x' = x + h v'. */
+#include "integrators.h"
+#include "split/split.h"
+#include "system/system.h"
+#include "contact/contact.h"
+
+/* At most this many solves per step with -hc_contact solve: each constrains the particles the last
+   one took into a collider (contact/constraints.c); what the last one still takes in, the
+   projection after the step pushes out */
+#define CONTACT_ROUNDS 4
+
+typedef struct {
+  Vec dv; /* the step's change of velocity: the explicit update, then the implicit rows' solution */
+} ClothEuler;
+
+PetscErrorCode ClothSetUp_Euler(Cloth cloth)
+{
+  ClothEuler *euler;
+
+  PetscFunctionBegin;
+  PetscCall(PetscNew(&euler));
+  PetscCall(VecDuplicate(cloth->F, &euler->dv));
+  cloth->data = euler;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothDestroy_Euler(Cloth cloth)
+{
+  ClothEuler *euler = (ClothEuler *)cloth->data;
+
+  PetscFunctionBegin;
+  if (euler) PetscCall(VecDestroy(&euler->dv));
+  PetscCall(PetscFree(cloth->data));
+  PetscFunctionReturn(0);
+}
+
+/* The implicit rows' dv into DV: the paper's solve, the Newton iterations asked for, and again for
+   each round of new contacts. The report sums the iterations of every solve; the reason and the
+   residual are the last solve's. */
+static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV, ClothStepReport *report)
+{
+  PetscBool added = PETSC_TRUE;
+
+  PetscFunctionBegin;
+  for (PetscInt round = 0; round < CONTACT_ROUNDS; round++) {
+    ClothSolveReport  solve;
+    ClothNewtonReport newton;
+
+    if (round) PetscCall(ClothContactDetect(cloth, DV, &added));
+    if (!added) break;
+    PetscCall(ClothSystemSolve(cloth, DV, &solve));
+    report->ksp_reason   = solve.reason;
+    report->ksp_residual = solve.residual;
+    PetscCall(ClothNewtonIterate(cloth, DV, &newton));
+    if (newton.iterations > 1) {
+      report->ksp_reason   = newton.reason;
+      report->ksp_residual = newton.ksp_residual;
+    }
+    report->ksp_iterations += solve.iterations + newton.ksp_iterations;
+    report->ksp_fallbacks += solve.fallbacks + newton.fallbacks;
+    report->newton_iterations += newton.iterations;
+    report->newton_residual = newton.residual;
+  }
+  report->contacts = cloth->contact->n;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothStep_Euler(Cloth cloth, ClothStepReport *report)
+{
+  const PetscReal    h     = cloth->dt;
+  ClothSplit         split = cloth->split;
+  Vec                DV    = ((ClothEuler *)cloth->data)->dv;
+  PetscScalar       *dv, *x, *v;
+  const PetscScalar *f;
+  PetscInt           counts[2], total[2];
+
+  PetscFunctionBegin;
+  PetscCall(ClothComputeForces(cloth, cloth->X, cloth->V, cloth->F));
+  if (cloth->ops->split) {
+    PetscCall(PetscLogEventBegin(CLOTH_Criterion, cloth, 0, 0, 0));
+    PetscCall(cloth->ops->split(cloth));
+    PetscCall(ClothSplitNumberRows(cloth));
+    PetscCall(PetscLogEventEnd(CLOTH_Criterion, cloth, 0, 0, 0));
+  } else split->nimplicit_local = split->nrows_local = 0;
+
+  /* the explicit update for every particle: final for explicit ones, the initial guess for the rest */
+  PetscCall(VecGetArrayRead(cloth->F, &f));
+  PetscCall(VecGetArray(DV, &dv));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    for (PetscInt c = 0; c < 3; c++) dv[3 * l + c] = cloth->pinned[l] ? 0 : h * f[3 * l + c] / cloth->mass[l];
+  PetscCall(VecRestoreArray(DV, &dv));
+  PetscCall(VecRestoreArrayRead(cloth->F, &f));
+
+  counts[0] = split->nimplicit_local;
+  counts[1] = split->nrows_local;
+  PetscCallMPI(MPIU_Allreduce(counts, total, 2, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  report->implicit_particles = total[0];
+  /* the subregions first: a local solve needs to know which of them cross ranks */
+  if (total[0]) {
+    ClothSubregionReport sub;
+
+    PetscCall(ClothCountSubregions(cloth, &sub));
+    report->subregions          = sub.count;
+    report->largest_subregion   = sub.largest;
+    report->crossing_subregions = sub.crossing;
+  }
+  /* every step starts free of contacts, also one with nothing to solve */
+  PetscCall(ClothContactReset(cloth));
+  if (total[1]) PetscCall(SolveWithContact(cloth, DV, report));
+
+  PetscCall(VecGetArrayRead(DV, (const PetscScalar **)&dv));
+  PetscCall(VecGetArray(cloth->X, &x));
+  PetscCall(VecGetArray(cloth->V, &v));
+  /* a pinned particle keeps its prescribed velocity (zero, or -hc_pin_velocity) */
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    for (PetscInt c = 0; c < 3; c++) {
+      if (!cloth->pinned[l]) v[3 * l + c] += dv[3 * l + c];
+      x[3 * l + c] += h * v[3 * l + c];
+    }
+  }
+  PetscCall(ClothContactFriction(cloth, v));
+  PetscCall(VecRestoreArray(cloth->V, &v));
+  PetscCall(VecRestoreArray(cloth->X, &x));
+  PetscCall(VecRestoreArrayRead(DV, (const PetscScalar **)&dv));
+  PetscFunctionReturn(0);
+}

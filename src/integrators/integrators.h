@@ -1,0 +1,54 @@
+/* The integrators' registry and what they share: one file per registered type (explicit.c,
+   implicit.c, hybrid.c share euler.c's step and differ in their split; rk4.c), Newton iterations on
+   backward Euler (newton.c) and the forces and energies every integrator evaluates (forces.c) */
+#ifndef CLOTH_INTEGRATORS_H
+#define CLOTH_INTEGRATORS_H
+
+#include "clothimpl.h"
+
+PETSC_INTERN PetscFunctionList ClothList;
+PETSC_INTERN PetscErrorCode    ClothRegisterAll(void);
+PETSC_INTERN PetscErrorCode    ClothRegisterAllReset(void);
+
+PETSC_INTERN PetscErrorCode ClothCreate_Explicit(Cloth);
+PETSC_INTERN PetscErrorCode ClothCreate_Implicit(Cloth);
+PETSC_INTERN PetscErrorCode ClothCreate_Hybrid(Cloth);
+PETSC_INTERN PetscErrorCode ClothCreate_RK4(Cloth);
+
+/* the semi-implicit Euler step that explicit, implicit and hybrid share (euler.c) */
+PETSC_INTERN PetscErrorCode ClothSetUp_Euler(Cloth);
+PETSC_INTERN PetscErrorCode ClothStep_Euler(Cloth, ClothStepReport *);
+PETSC_INTERN PetscErrorCode ClothDestroy_Euler(Cloth);
+
+/* -hc_newton_its: Newton iterations on backward Euler (newton.c) */
+typedef struct {
+  PetscInt  iterations, ksp_iterations; /* linearisations (1: the paper's alone), their KSP iterations */
+  PetscInt  fallbacks;                  /* of their solves */
+  PetscReal residual;                   /* |R| / (|h f| + |M v|) after them, 0 when not measured */
+  KSPConvergedReason reason;            /* of their last solve */
+  PetscReal ksp_residual;               /* of their last solve */
+} ClothNewtonReport;
+PETSC_INTERN PetscErrorCode ClothNewtonCreate(struct _ClothNewton **);
+PETSC_INTERN PetscErrorCode ClothNewtonSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode ClothNewtonDestroy(struct _ClothNewton **);
+PETSC_INTERN PetscErrorCode ClothNewtonIterate(Cloth, Vec, ClothNewtonReport *);
+PETSC_INTERN PetscErrorCode ClothNewtonView(Cloth, char[], size_t);
+
+/* blow-up detection after every step (blowup.c) */
+struct _ClothBlowup {
+  PetscReal        factor;           /* -hc_blowup_factor */
+  PetscReal        energy_scale;     /* of the initial state */
+  PetscObjectState initial_state[2]; /* of X and V when the initial energies were computed */
+};
+PETSC_INTERN PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **);
+PETSC_INTERN PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode ClothBlowupDestroy(struct _ClothBlowup **);
+PETSC_INTERN PetscErrorCode ClothBlowupSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothBlowupCheck(Cloth);
+
+/* forces and energies (forces.c) */
+PETSC_INTERN PetscErrorCode ClothComputeForces(Cloth, Vec, Vec, Vec);
+PETSC_INTERN PetscErrorCode ClothComputeImplicitForces(Cloth, Vec, Vec, Vec);
+PETSC_INTERN PetscErrorCode ClothComputeEnergies(Cloth, PetscReal *, PetscReal *);
+
+#endif

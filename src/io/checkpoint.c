@@ -1,0 +1,134 @@
+/* Checkpoints and restart. A checkpoint is a small HDF5 file holding everything a step depends
+   on: positions and velocities in input order, the step (time is step dt), and the blow-up
+   check's energy scale. It is written whole to FILE.tmp, closed, synced, and only then renamed
+   over FILE, so a run killed while writing one leaves the previous checkpoint as it was.
+   -hc_restart FILE reads one back after set-up: the same options resume the run bit for bit on
+   the same number of ranks (docs/output.md). */
+#include "io.h"
+#include "h5io.h"
+#include "split/split.h"
+#include "integrators/integrators.h"
+#include "parallel/parallel.h"
+#include <fcntl.h>
+#include <unistd.h>
+
+#define CHECKPOINT_FORMAT "hycloth checkpoint 1"
+
+PetscErrorCode ClothCheckpointWrite(Cloth cloth)
+{
+  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
+  char        tmp[PETSC_MAX_PATH_LEN + 8];
+  const char *path = cloth->run.checkpoint;
+  hid_t       fapl, file;
+  PetscMPIInt rank, size;
+  int         ranks, failed = 0;
+  double      t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale;
+
+  PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(CLOTH_Output, cloth, 0, 0, 0));
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", path));
+  fapl = ClothH5FileAccess(cloth);
+  file = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  PetscCheck(file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_checkpoint %s: cannot create %s (does its directory exist, is it writable?)", path, tmp);
+  ranks = size;
+  PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "format", CHECKPOINT_FORMAT));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "step", H5T_NATIVE_PETSCINT, &cloth->step));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "time", H5T_NATIVE_DOUBLE, &t));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "dt", H5T_NATIVE_DOUBLE, &dt));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "particles", H5T_NATIVE_PETSCINT, &cloth->layout.np_global));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "springs_structural", H5T_NATIVE_PETSCINT, &cloth->layout.counts[CLOTH_STRUCTURAL]));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "springs_shear", H5T_NATIVE_PETSCINT, &cloth->layout.counts[CLOTH_SHEAR]));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "springs_bending", H5T_NATIVE_PETSCINT, &cloth->layout.counts[CLOTH_BENDING]));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "ranks", H5T_NATIVE_INT, &ranks));
+  PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "integrator", ((PetscObject)cloth)->type_name));
+  PetscCall(ClothH5WriteNatural(cloth, tmp, file, "position", cloth->X));
+  PetscCall(ClothH5WriteNatural(cloth, tmp, file, "velocity", cloth->V));
+  ClothH5Check(cloth, H5Fclose(file), tmp, "close the file");
+  /* on disk before it replaces the last good one; the rename is atomic */
+  if (!rank) {
+    int fd = open(tmp, O_RDONLY);
+
+    failed = fd < 0 || fsync(fd) != 0;
+    if (fd >= 0) close(fd);
+    if (!failed) failed = rename(tmp, path) != 0 ? 2 : 0;
+  }
+  PetscCallMPI(MPI_Bcast(&failed, 1, MPI_INT, 0, comm));
+  PetscCheck(!failed, comm, PETSC_ERR_FILE_WRITE, "-hc_checkpoint %s: cannot %s %s (disk full?); the previous checkpoint is untouched", path, failed == 2 ? "rename to it from" : "sync", tmp);
+  PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode CheckCount(Cloth cloth, hid_t file, const char *name, PetscInt mine)
+{
+  PetscInt theirs;
+
+  PetscFunctionBegin;
+  PetscCall(ClothH5ReadAttribute(cloth, cloth->run.restart, file, name, H5T_NATIVE_PETSCINT, &theirs));
+  PetscCheck(theirs == mine, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_restart %s was written for another cloth: %s %" PetscInt_FMT ", this run has %" PetscInt_FMT " (give the options of the run that wrote it)", cloth->run.restart, name, theirs, mine);
+  PetscFunctionReturn(0);
+}
+
+/* After set-up: the state, step and energy scale of the checkpoint -hc_restart names */
+PetscErrorCode ClothRestartRead(Cloth cloth)
+{
+  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
+  const char *path = cloth->run.restart;
+  char        format[64];
+  hid_t       fapl, file;
+  double      dt, scale;
+  PetscInt    step;
+
+  PetscFunctionBegin;
+  fapl = ClothH5FileAccess(cloth);
+  file = H5Fopen(path, H5F_ACC_RDONLY, fapl);
+  H5Pclose(fapl);
+  PetscCheck(file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_restart %s: cannot open it as an HDF5 file (does it exist?)", path);
+  PetscCall(ClothH5ReadStringAttribute(cloth, file, "format", format, sizeof(format)));
+  if (strcmp(format, CHECKPOINT_FORMAT)) {
+    H5Fclose(file);
+    SETERRQ(comm, PETSC_ERR_USER_INPUT, "-hc_restart %s is not a hycloth checkpoint (its format is '%s'; an output file is not one: write checkpoints with -hc_checkpoint FILE)", path, format);
+  }
+  PetscCall(CheckCount(cloth, file, "particles", cloth->layout.np_global));
+  PetscCall(CheckCount(cloth, file, "springs_structural", cloth->layout.counts[CLOTH_STRUCTURAL]));
+  PetscCall(CheckCount(cloth, file, "springs_shear", cloth->layout.counts[CLOTH_SHEAR]));
+  PetscCall(CheckCount(cloth, file, "springs_bending", cloth->layout.counts[CLOTH_BENDING]));
+  PetscCall(ClothH5ReadAttribute(cloth, path, file, "dt", H5T_NATIVE_DOUBLE, &dt));
+  /* time is step dt: another step would break the run's clock and its effects' (gusts) */
+  PetscCheck(dt == cloth->dt, comm, PETSC_ERR_USER_INPUT, "-hc_restart %s was written with -hc_dt %g; this run has -hc_dt %g", path, dt, (double)cloth->dt);
+  PetscCall(ClothH5ReadAttribute(cloth, path, file, "step", H5T_NATIVE_PETSCINT, &step));
+  PetscCheck(step >= 0 && step < cloth->steps, comm, PETSC_ERR_USER_INPUT, "-hc_restart %s is at step %" PetscInt_FMT ", not before -hc_steps %" PetscInt_FMT ": nothing to run (raise -hc_steps to go on)", path, step, cloth->steps);
+  PetscCall(ClothH5ReadAttribute(cloth, path, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
+  PetscCall(ClothH5ReadNatural(cloth, path, file, "position", cloth->X));
+  PetscCall(ClothH5ReadNatural(cloth, path, file, "velocity", cloth->V));
+  H5Fclose(file);
+  {
+    const PetscScalar *x, *v;
+    PetscInt           n;
+    PetscBool          finite = PETSC_TRUE, all;
+
+    PetscCall(VecGetLocalSize(cloth->X, &n));
+    PetscCall(VecGetArrayRead(cloth->X, &x));
+    PetscCall(VecGetArrayRead(cloth->V, &v));
+    for (PetscInt i = 0; i < n; i++)
+      if (PetscIsInfOrNanScalar(x[i]) || PetscIsInfOrNanScalar(v[i])) finite = PETSC_FALSE;
+    PetscCall(VecRestoreArrayRead(cloth->V, &v));
+    PetscCall(VecRestoreArrayRead(cloth->X, &x));
+    PetscCall(MPIU_Allreduce(&finite, &all, 1, MPIU_BOOL, MPI_LAND, comm));
+    PetscCheck(all, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_restart %s holds a state that is not finite: it is damaged", path);
+  }
+  cloth->step         = step;
+  cloth->run.restart_step = step;
+  cloth->time         = step * cloth->dt; /* as ClothStep computes it */
+  cloth->blowup->energy_scale = scale;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothGhostUpdate(cloth, cloth->V));
+  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  cloth->stats.step = step;
+  cloth->stats.time = cloth->time;
+  PetscCall(PetscInfo(cloth, "Restarted from %s at step %" PetscInt_FMT "\n", path, step));
+  PetscFunctionReturn(0);
+}

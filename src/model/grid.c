@@ -1,0 +1,134 @@
+/* Mesh source: the paper's nx x ny quad grid (Choi-style).
+
+   Particle (i, j), column i and row j (row 0 is the top edge), has input index j nx + i.
+   Springs: structural (i,j)-(i+1,j) and (i,j)-(i,j+1); shear, both diagonals of every quad;
+   bending, skip-one neighbours (i,j)-(i+2,j) and (i,j)-(i,j+2). Counts: (nx-1)ny + nx(ny-1),
+   2(nx-1)(ny-1) and (nx-2)ny + nx(ny-2): 5826 springs for 32x32, 1014 for 16x12. */
+#include "model.h"
+
+static void AddSpring(ClothMesh *mesh, PetscInt a, PetscInt b, ClothSpringFamily fam)
+{
+  mesh->ends[2 * mesh->ns]     = a;
+  mesh->ends[2 * mesh->ns + 1] = b;
+  mesh->family[mesh->ns++]     = fam;
+}
+
+PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
+{
+  const PetscInt  nx = cloth->shape.nx, ny = cloth->shape.ny;
+  const PetscReal dx = cloth->shape.width / (nx - 1), dy = cloth->shape.height / (ny - 1);
+  PetscInt        nsprings;
+
+  PetscFunctionBegin;
+  nsprings = (nx - 1) * ny + nx * (ny - 1) + 2 * (nx - 1) * (ny - 1) + (nx - 2) * ny + nx * (ny - 2);
+  mesh->np = nx * ny;
+  mesh->ns = 0;
+  PetscCall(PetscMalloc3(3 * mesh->np, &mesh->X, mesh->np, &mesh->mass, mesh->np, &mesh->pinned));
+  PetscCall(PetscMalloc2(2 * nsprings, &mesh->ends, nsprings, &mesh->family));
+  mesh->nfaces    = (nx - 1) * (ny - 1);
+  mesh->face_size = 4;
+  PetscCall(PetscMalloc2(4 * mesh->nfaces, &mesh->faces, mesh->nfaces, &mesh->face_group));
+  for (PetscInt f = 0; f < mesh->nfaces; f++) mesh->face_group[f] = -1;
+  for (PetscInt j = 0; j < ny; j++) {
+    for (PetscInt i = 0; i < nx; i++) {
+      const PetscInt p = j * nx + i;
+      /* each particle carries the cloth area nearest to it: a quarter quad per quad it touches */
+      const PetscReal share = (i == 0 || i == nx - 1 ? 0.5 : 1.0) * (j == 0 || j == ny - 1 ? 0.5 : 1.0);
+
+      mesh->X[3 * p + 0] = cloth->shape.origin[0] + i * dx;
+      if (cloth->shape.horizontal) {
+        mesh->X[3 * p + 1] = cloth->shape.origin[1] + j * dy;
+        mesh->X[3 * p + 2] = cloth->shape.origin[2];
+      } else {
+        mesh->X[3 * p + 1] = cloth->shape.origin[1];
+        mesh->X[3 * p + 2] = cloth->shape.origin[2] - j * dy;
+      }
+      mesh->mass[p]   = cloth->shape.particle_mass > 0 ? cloth->shape.particle_mass : cloth->shape.density * dx * dy * share;
+      mesh->pinned[p] = PETSC_FALSE;
+    }
+  }
+  for (PetscInt j = 0; j < ny; j++)
+    for (PetscInt i = 0; i + 1 < nx; i++) AddSpring(mesh, j * nx + i, j * nx + i + 1, CLOTH_STRUCTURAL);
+  for (PetscInt j = 0; j + 1 < ny; j++)
+    for (PetscInt i = 0; i < nx; i++) AddSpring(mesh, j * nx + i, (j + 1) * nx + i, CLOTH_STRUCTURAL);
+  for (PetscInt j = 0; j + 1 < ny; j++) {
+    for (PetscInt i = 0; i + 1 < nx; i++) {
+      const PetscInt q = j * nx + i;
+      PetscInt      *quad = &mesh->faces[4 * (j * (nx - 1) + i)];
+
+      AddSpring(mesh, q, q + nx + 1, CLOTH_SHEAR);
+      AddSpring(mesh, q + 1, q + nx, CLOTH_SHEAR);
+      quad[0] = q;
+      quad[1] = q + 1;
+      quad[2] = q + nx + 1;
+      quad[3] = q + nx;
+    }
+  }
+  for (PetscInt j = 0; j < ny; j++)
+    for (PetscInt i = 0; i + 2 < nx; i++) AddSpring(mesh, j * nx + i, j * nx + i + 2, CLOTH_BENDING);
+  for (PetscInt j = 0; j + 2 < ny; j++)
+    for (PetscInt i = 0; i < nx; i++) AddSpring(mesh, j * nx + i, (j + 2) * nx + i, CLOTH_BENDING);
+  PetscCheck(mesh->ns == nsprings, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grid spring count %" PetscInt_FMT " is not the formula's %" PetscInt_FMT, mesh->ns, nsprings);
+  PetscFunctionReturn(0);
+}
+
+/* Pins by name (corners and edges of the grid) from -hc_pins, and by input index from
+   -hc_pin_indices */
+PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
+{
+  const PetscInt nx = cloth->shape.nx, ny = cloth->shape.ny;
+  char          *names, *tok, *save = NULL;
+  const struct {
+    const char *name;
+    PetscInt    i0, i1, j0, j1;
+  } pins[] = {
+    {"none",         0,  -2, 0,  -2}, /* an empty rectangle */
+    {"top_left",     0,  0,  0,  0 },
+    {"top_right",    -1, -1, 0,  0 },
+    {"bottom_left",  0,  0,  -1, -1},
+    {"bottom_right", -1, -1, -1, -1},
+    {"top",          0,  -1, 0,  0 },
+    {"bottom",       0,  -1, -1, -1},
+    {"left",         0,  0,  0,  -1},
+    {"right",        -1, -1, 0,  -1}
+  };
+
+  PetscFunctionBegin;
+  PetscCall(PetscStrallocpy(cloth->pins.names, &names));
+  for (tok = strtok_r(names, ", ", &save); tok; tok = strtok_r(NULL, ", ", &save)) {
+    PetscBool match = PETSC_FALSE;
+    PetscInt  k;
+
+    PetscCheck((!cloth->shape.user_mesh && !cloth->shape.mesh_file[0]) || !strcmp(tok, "none"), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins %s: named pins need the grid mesh; use -hc_pin_indices with a given mesh or -hc_mesh", tok);
+    for (k = 0; k < (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins) && !match; k++) PetscCall(PetscStrcmp(tok, pins[k].name, &match));
+    PetscCheck(match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins: unknown pin name '%s'; use top_left, top_right, bottom_left, bottom_right, top, bottom, left, right or none", tok);
+    k--;
+    /* the rectangle of grid nodes the name pins; -1 stands for the last column or row */
+    const PetscInt i0 = pins[k].i0 == -1 ? nx - 1 : pins[k].i0, i1 = pins[k].i1 == -1 ? nx - 1 : pins[k].i1;
+    const PetscInt j0 = pins[k].j0 == -1 ? ny - 1 : pins[k].j0, j1 = pins[k].j1 == -1 ? ny - 1 : pins[k].j1;
+    for (PetscInt j = j0; j <= j1; j++)
+      for (PetscInt i = i0; i <= i1; i++) mesh->pinned[j * nx + i] = PETSC_TRUE;
+  }
+  PetscCall(PetscFree(names));
+  for (PetscInt p = 0; p < cloth->pins.n; p++) {
+    const PetscInt q = cloth->pins.indices[p];
+
+    PetscCheck(q >= 0 && q < mesh->np, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pin_indices: particle %" PetscInt_FMT " is outside the cloth (0 to %" PetscInt_FMT ")", q, mesh->np - 1);
+    mesh->pinned[q] = PETSC_TRUE;
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothMeshDestroy(ClothMesh *mesh)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree3(mesh->X, mesh->mass, mesh->pinned));
+  PetscCall(PetscFree(mesh->region));
+  PetscCall(PetscFree2(mesh->ends, mesh->family));
+  PetscCall(PetscFree2(mesh->faces, mesh->face_group));
+  for (PetscInt k = 0; k < mesh->ngroups; k++) PetscCall(PetscFree(mesh->groups[k]));
+  PetscCall(PetscFree(mesh->groups));
+  mesh->ngroups = 0;
+  mesh->np = mesh->ns = mesh->nfaces = 0;
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,113 @@
+/* The system object's life cycle and options, and its KSPs: the integrator's type gives the
+   default solver (its configureksp op: Richardson + SOR for the hybrid, CG + Jacobi for implicit),
+   then the user's PETSc flags win */
+#include "system.h"
+
+PetscErrorCode ClothSystemCreate(ClothSystem *system)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscNew(system));
+  (*system)->fail_error     = PETSC_TRUE;
+  (*system)->explicit_guess = PETSC_TRUE;
+  (*system)->aij_fill       = PETSC_TRUE;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
+{
+  ClothSystem       system = cloth->system;
+  const char *const fail[] = {"warn", "error"}, *const guess[] = {"zero", "explicit"}, *const fallback[] = {"none", "cg"}, *const solve[] = {"global", "local"};
+  PetscInt          mode;
+
+  PetscFunctionBegin;
+  mode = system->fail_error;
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ksp_fail", "When the linear solve fails: stop with an error, or warn and go on", fail, 2, &mode, NULL));
+  system->fail_error = (PetscBool)mode;
+  mode               = system->fallback;
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ksp_fallback", "A linear solve that fails is taken on by CG with symmetric SOR (cg, the hybrid's default) or not (none, the implicit's)", fallback, 2, &mode, NULL));
+  system->fallback = (PetscBool)mode;
+  mode             = system->explicit_guess;
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_initial_guess", "Initial guess of the linear solve: explicit (h M^-1 f, the paper's) or zero", guess, 2, &mode, NULL));
+  system->explicit_guess = (PetscBool)mode;
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_aij_fill", "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", &system->aij_fill, NULL));
+  mode = system->local_solve;
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_subregion_solve", "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP", solve, 2, &mode, NULL));
+  system->local_solve = (PetscBool)mode;
+  PetscFunctionReturn(0);
+}
+
+/* The global KSP, for an integrator that solves a system */
+PetscErrorCode ClothSystemSetUp(Cloth cloth)
+{
+  PetscFunctionBegin;
+  if (!ClothHasSystem(cloth)) PetscFunctionReturn(0);
+  PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->system->ksp));
+  PetscCall(ClothSystemConfigureKSP(cloth, cloth->system->ksp));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSystemDestroy(ClothSystem *system)
+{
+  ClothSystem s = *system;
+
+  PetscFunctionBegin;
+  if (!s) PetscFunctionReturn(0);
+  PetscCall(PetscFree(s->aij_pos));
+  PetscCall(PetscFree(s->blk_ptr));
+  PetscCall(PetscFree3(s->blk_col, s->slot, s->blk_val));
+  PetscCall(MatDestroy(&s->A));
+  PetscCall(VecDestroy(&s->b));
+  PetscCall(VecDestroy(&s->dv));
+  PetscCall(VecDestroy(&s->r));
+  PetscCall(KSPDestroy(&s->ksp));
+  PetscCall(KSPDestroy(&s->fallback_ksp));
+  PetscCall(KSPDestroy(&s->ksp_local));
+  PetscCall(KSPDestroy(&s->ksp_cross));
+  PetscCall(MatDestroy(&s->A_local));
+  PetscCall(MatDestroy(&s->A_cross));
+  PetscCall(VecDestroy(&s->b_local));
+  PetscCall(VecDestroy(&s->x_local));
+  PetscCall(PetscFree(*system));
+  PetscFunctionReturn(0);
+}
+
+/* KSPConvergedDefault under another name: Richardson+SOR takes a shortcut that runs -ksp_max_it
+   sweeps and ignores -ksp_rtol whenever the convergence test is the default one (DESIGN.md) */
+static PetscErrorCode ConvergedTolerance(KSP ksp, PetscInt it, PetscReal rnorm, KSPConvergedReason *reason, void *ctx)
+{
+  PetscFunctionBegin;
+  PetscCall(KSPConvergedDefault(ksp, it, rnorm, reason, ctx));
+  PetscFunctionReturn(0);
+}
+
+/* The integrator's default solver, then the user's flags */
+PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
+{
+  PC          pc;
+  KSPNormType norm;
+  void       *ctx;
+
+  PetscFunctionBegin;
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(cloth->ops->configureksp(cloth, ksp));
+  PetscCall(KSPSetInitialGuessNonzero(ksp, cloth->system->explicit_guess));
+  PetscCall(KSPSetFromOptions(ksp));
+  {
+    /* CG needs a symmetric preconditioner: the hybrid's forward SOR sweep is not, so with -ksp_type cg
+       and no sweep chosen by the user, sweep symmetrically */
+    PetscBool cg, sor, chosen = PETSC_FALSE;
+    const char *sweeps[] = {"-pc_sor_symmetric", "-pc_sor_forward", "-pc_sor_backward", "-pc_sor_local_symmetric", "-pc_sor_local_forward", "-pc_sor_local_backward"};
+
+    PetscCall(PetscObjectTypeCompare((PetscObject)ksp, KSPCG, &cg));
+    PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCSOR, &sor));
+    for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(sweeps) && !chosen; k++) PetscCall(PetscOptionsHasName(NULL, NULL, sweeps[k], &chosen));
+    if (cg && sor && !chosen) PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_SYMMETRIC_SWEEP));
+  }
+  /* a norm is computed: honour the tolerance; -ksp_norm_type none keeps fixed sweeps */
+  PetscCall(KSPGetNormType(ksp, &norm));
+  if (norm != KSP_NORM_NONE) {
+    PetscCall(KSPConvergedDefaultCreate(&ctx));
+    PetscCall(KSPSetConvergenceTest(ksp, ConvergedTolerance, ctx, KSPConvergedDefaultDestroy));
+  }
+  PetscFunctionReturn(0);
+}

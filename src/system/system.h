@@ -1,0 +1,52 @@
+/* The implicit system of the semi-implicit step (METHOD.md eq. 5) over the implicit rows, and its
+   solves: assembly and refill (assembly.c, aijfill.c), the KSPs and their defaults (ksp.c), the
+   solve with its fallback (solve.c), and the subregions solved rank by rank (local_solve.c) */
+#ifndef CLOTH_SYSTEM_H
+#define CLOTH_SYSTEM_H
+
+#include "clothimpl.h"
+
+struct _ClothSystem {
+  /* options */
+  PetscBool fail_error;     /* -hc_ksp_fail error */
+  PetscBool explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
+  PetscBool fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
+  PetscBool aij_fill;       /* -hc_aij_fill: refill AIJ values in place */
+  PetscBool local_solve;    /* -hc_subregion_solve local */
+  /* the matrix, its vectors and its solvers */
+  Mat A;
+  Vec b, dv, r;
+  KSP ksp, fallback_ksp;
+  /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
+  PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
+  PetscScalar *blk_val;
+  PetscInt    *aij_pos;    /* where each block value lives in the AIJ arrays (aijfill.c) */
+  PetscBool    aij_mapped; /* aij_pos is valid for the current matrix */
+  /* -hc_subregion_solve local: the subregions inside a rank, and those across ranks */
+  KSP ksp_local, ksp_cross;
+  Mat A_local, A_cross;
+  Vec b_local, x_local;
+};
+typedef struct _ClothSystem *ClothSystem;
+
+/* What one solve did */
+typedef struct {
+  PetscInt           iterations; /* of the KSP, and of its fallback */
+  PetscInt           fallbacks;  /* 1: it failed and CG took it on */
+  KSPConvergedReason reason;
+  PetscReal          residual; /* true relative residual ||b - A dv|| / ||b|| */
+} ClothSolveReport;
+
+PETSC_INTERN PetscErrorCode ClothSystemCreate(ClothSystem *);
+PETSC_INTERN PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode ClothSystemSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothSystemDestroy(ClothSystem *);
+PETSC_INTERN PetscErrorCode ClothSystemConfigureKSP(Cloth, KSP);
+PETSC_INTERN PetscErrorCode ClothSystemAssemble(Cloth, Vec, Vec, const PetscScalar *, Vec, PetscBool);
+PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec, ClothSolveReport *);
+PETSC_INTERN PetscErrorCode ClothSystemSolveAt(Cloth, Vec, Vec, Vec, Vec, PetscBool, Vec, ClothSolveReport *);
+PETSC_INTERN PetscErrorCode ClothSystemSolveLocal(Cloth, ClothSolveReport *);
+PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
+PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
+
+#endif
