@@ -61,6 +61,7 @@ typedef struct {
   PetscReal origin[3];
   PetscReal initial_stretch;
   char      mesh_file[PETSC_MAX_PATH_LEN]; /* -hc_mesh: an OBJ file instead of the grid; empty: the grid */
+  PetscReal merge_tolerance;               /* -hc_mesh_merge_tolerance */
   PetscBool user_mesh;                     /* the caller gave the particles (ClothSetParticles) */
 } ClothShapeOptions;
 
@@ -226,6 +227,8 @@ PETSC_INTERN PetscErrorCode ClothOptionsIntArray(PetscOptionItems *, const char[
 PETSC_INTERN PetscErrorCode ClothOptionsRealArray(PetscOptionItems *, const char[], const char[], PetscReal[], PetscInt *, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothOptionsStringArray(PetscOptionItems *, const char[], const char[], char *[], PetscInt *, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothOptionsRecordKey(const char[]);
+PETSC_INTERN PetscErrorCode ClothOptionsRequire(PetscBool, const char[], ...);
+PETSC_INTERN PetscErrorCode ClothOptionsCheck(MPI_Comm);
 PETSC_INTERN PetscErrorCode ClothOptionsKnownKeys(PetscInt *, const char *const **);
 
 #endif

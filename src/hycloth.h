@@ -44,7 +44,7 @@ typedef struct {
   PetscReal          newton_residual;   /* |R| / (|h f| + |M v|) of the backward Euler residual after them (0: not measured) */
   PetscInt           contacts;          /* particles held on a collider inside the solve (-hc_contact solve) */
   PetscInt           ksp_fallbacks;     /* solves of the step that failed and were taken on by CG (-hc_ksp_fallback) */
-  PetscReal          wall_seconds; /* wall time of this step */
+  PetscReal          wall_seconds;      /* wall time of this step */
 } ClothStats;
 
 /* after MPI_Init, before PetscInitialize: every -options_file_yaml file opens and is valid YAML (0), or rank 0 says why (1) */

@@ -8,6 +8,35 @@
 static char    *keys[CLOTH_MAX_KEYS];
 static PetscInt nkeys;
 
+/* The first bad value read between PetscOptionsBegin and End: an error raised there would skip
+   PetscOptionsEnd and leak what Begin allocated, so it is raised by ClothOptionsCheck after End */
+static char      pending[1024];
+static PetscBool has_pending;
+
+/* Inside PetscOptionsBegin/End: note the message if !ok (the first one only) */
+PetscErrorCode ClothOptionsRequire(PetscBool ok, const char format[], ...)
+{
+  va_list Argp;
+  size_t  len;
+
+  PetscFunctionBegin;
+  if (ok || has_pending) PetscFunctionReturn(0);
+  va_start(Argp, format);
+  PetscCall(PetscVSNPrintf(pending, sizeof(pending), format, &len, Argp));
+  va_end(Argp);
+  has_pending = PETSC_TRUE;
+  PetscFunctionReturn(0);
+}
+
+/* After PetscOptionsEnd: the noted error, naming the option and the value */
+PetscErrorCode ClothOptionsCheck(MPI_Comm comm)
+{
+  PetscFunctionBegin;
+  if (!has_pending) PetscFunctionReturn(0);
+  has_pending = PETSC_FALSE;
+  SETERRQ(comm, PETSC_ERR_USER_INPUT, "%s", pending);
+}
+
 static PetscErrorCode FreeKeys(void)
 {
   PetscFunctionBegin;
@@ -42,7 +71,8 @@ PetscErrorCode ClothOptionsKnownKeys(PetscInt *n, const char *const **known)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothOptionsReal(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], ClothRange range, PetscReal *value, PetscBool *set)
+PetscErrorCode ClothOptionsReal(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], ClothRange range, PetscReal *value,
+                                PetscBool *set)
 {
   PetscBool flg;
 
@@ -51,21 +81,21 @@ PetscErrorCode ClothOptionsReal(PetscOptionItems *PetscOptionsObject, MPI_Comm c
   PetscCall(PetscOptionsReal(opt, help, "", *value, value, &flg));
   if (set) *set = flg;
   switch (range) {
-  case CLOTH_ANY:
-    PetscCheck(!PetscIsInfOrNanReal(*value), comm, PETSC_ERR_USER_INPUT, "%s must be finite, not %g", opt, (double)*value);
-    break;
+  case CLOTH_ANY: PetscCall(ClothOptionsRequire((PetscBool)(!PetscIsInfOrNanReal(*value)), "%s must be finite, not %g", opt, (double)*value)); break;
   case CLOTH_POSITIVE:
   case CLOTH_NONNEGATIVE:
-    PetscCheck(!PetscIsInfOrNanReal(*value) && (*value > 0 || (range == CLOTH_NONNEGATIVE && *value == 0)), comm, PETSC_ERR_USER_INPUT, "%s must be a %s number, not %g", opt, range == CLOTH_NONNEGATIVE ? "finite non-negative" : "finite positive", (double)*value);
+    PetscCall(ClothOptionsRequire((PetscBool)(!PetscIsInfOrNanReal(*value) && (*value > 0 || (range == CLOTH_NONNEGATIVE && *value == 0))),
+                                  "%s must be a %s number, not %g", opt, range == CLOTH_NONNEGATIVE ? "finite non-negative" : "finite positive",
+                                  (double)*value));
     break;
-  case CLOTH_UNCHECKED:
-    break;
+  case CLOTH_UNCHECKED: break;
   }
   PetscFunctionReturn(0);
 }
 
 /* An integer of at least `min` */
-PetscErrorCode ClothOptionsInt(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], PetscInt min, PetscInt *value, PetscBool *set)
+PetscErrorCode ClothOptionsInt(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], PetscInt min, PetscInt *value,
+                               PetscBool *set)
 {
   PetscBool flg;
 
@@ -73,7 +103,7 @@ PetscErrorCode ClothOptionsInt(PetscOptionItems *PetscOptionsObject, MPI_Comm co
   PetscCall(ClothOptionsRecordKey(opt));
   PetscCall(PetscOptionsInt(opt, help, "", *value, value, &flg));
   if (set) *set = flg;
-  PetscCheck(*value >= min, comm, PETSC_ERR_USER_INPUT, "%s must be at least %" PetscInt_FMT ", not %" PetscInt_FMT, opt, min, *value);
+  PetscCall(ClothOptionsRequire((PetscBool)(*value >= min), "%s must be at least %" PetscInt_FMT ", not %" PetscInt_FMT, opt, min, *value));
   PetscFunctionReturn(0);
 }
 
@@ -86,7 +116,8 @@ PetscErrorCode ClothOptionsBool(PetscOptionItems *PetscOptionsObject, const char
 }
 
 /* One of n names; *value is the index of the chosen one */
-PetscErrorCode ClothOptionsEList(PetscOptionItems *PetscOptionsObject, const char opt[], const char help[], const char *const *names, PetscInt n, PetscInt *value, PetscBool *set)
+PetscErrorCode ClothOptionsEList(PetscOptionItems *PetscOptionsObject, const char opt[], const char help[], const char *const *names, PetscInt n,
+                                 PetscInt *value, PetscBool *set)
 {
   PetscFunctionBegin;
   PetscCall(ClothOptionsRecordKey(opt));
@@ -103,7 +134,8 @@ PetscErrorCode ClothOptionsString(PetscOptionItems *PetscOptionsObject, const ch
 }
 
 /* A 3-vector given as a,b,c: exactly 3 values, each finite; `names` says what they are ("x,y,z") */
-PetscErrorCode ClothOptionsVec3(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], const char names[], PetscReal value[3], PetscBool *set)
+PetscErrorCode ClothOptionsVec3(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], const char names[],
+                                PetscReal value[3], PetscBool *set)
 {
   PetscInt  n = 3;
   PetscBool flg;
@@ -111,8 +143,9 @@ PetscErrorCode ClothOptionsVec3(PetscOptionItems *PetscOptionsObject, MPI_Comm c
   PetscFunctionBegin;
   PetscCall(ClothOptionsRecordKey(opt));
   PetscCall(PetscOptionsRealArray(opt, help, "", value, &n, &flg));
-  PetscCheck(!flg || n == 3, comm, PETSC_ERR_USER_INPUT, "%s takes 3 values %s, not %" PetscInt_FMT, opt, names, n);
-  for (PetscInt c = 0; c < 3; c++) PetscCheck(!PetscIsInfOrNanReal(value[c]), comm, PETSC_ERR_USER_INPUT, "%s: component %" PetscInt_FMT " is not finite", opt, c);
+  PetscCall(ClothOptionsRequire((PetscBool)(!flg || n == 3), "%s takes 3 values %s, not %" PetscInt_FMT, opt, names, n));
+  for (PetscInt c = 0; c < 3; c++)
+    PetscCall(ClothOptionsRequire((PetscBool)(!PetscIsInfOrNanReal(value[c])), "%s: component %" PetscInt_FMT " is not finite", opt, c));
   if (set) *set = flg;
   PetscFunctionReturn(0);
 }

@@ -28,10 +28,17 @@ int main(int argc, char **argv)
     PetscCall(ClothSetUp(cloth));
     PetscCall(ClothGetCounts(cloth, &np, counts));
     PetscCheck(np == nx * ny, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "%" PetscInt_FMT "x%" PetscInt_FMT ": %" PetscInt_FMT " particles", nx, ny, np);
-    for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) PetscCheck(counts[f] == expect[f], PETSC_COMM_WORLD, PETSC_ERR_PLIB, "%" PetscInt_FMT "x%" PetscInt_FMT ": %" PetscInt_FMT " %s springs, formula %" PetscInt_FMT, nx, ny, counts[f], ClothSpringFamilies[f], expect[f]);
-    if (nx == 32 && ny == 32) PetscCheck(counts[0] + counts[1] + counts[2] == 5826, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "32x32 must have the paper's 5826 springs");
-    if (nx == 16 && ny == 12) PetscCheck(counts[0] + counts[1] + counts[2] == 1014, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "16x12 must have the paper's 1014 springs");
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%" PetscInt_FMT "x%" PetscInt_FMT ": structural %" PetscInt_FMT " shear %" PetscInt_FMT " bending %" PetscInt_FMT "\n", nx, ny, counts[0], counts[1], counts[2]));
+    for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++)
+      PetscCheck(counts[f] == expect[f], PETSC_COMM_WORLD, PETSC_ERR_PLIB,
+                 "%" PetscInt_FMT "x%" PetscInt_FMT ": %" PetscInt_FMT " %s springs, formula %" PetscInt_FMT, nx, ny, counts[f], ClothSpringFamilies[f],
+                 expect[f]);
+    if (nx == 32 && ny == 32)
+      PetscCheck(counts[0] + counts[1] + counts[2] == 5826, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "32x32 must have the paper's 5826 springs");
+    if (nx == 16 && ny == 12)
+      PetscCheck(counts[0] + counts[1] + counts[2] == 1014, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "16x12 must have the paper's 1014 springs");
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                          "%" PetscInt_FMT "x%" PetscInt_FMT ": structural %" PetscInt_FMT " shear %" PetscInt_FMT " bending %" PetscInt_FMT "\n", nx, ny,
+                          counts[0], counts[1], counts[2]));
     PetscCall(ClothDestroy(&cloth));
   }
   PetscCall(PetscFinalize());

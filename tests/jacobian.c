@@ -4,13 +4,15 @@ static char help[] = "Finite-difference checks of every spring family's force Ja
    its axial part must match the differences (u^T J u, to 1e-6) and its transverse part must be 0. */
 #include "../src/model/model.h"
 
-static void Force(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam, const ClothSpringMaterial *m, PetscReal f[3])
+static void Force(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam,
+                  const ClothSpringMaterial *m, PetscReal f[3])
 {
   ClothSpringEval(xa, xb, va, vb, rest, fam, m, f, NULL, NULL);
 }
 
 /* column j of d f_a / d (which)[j], which = 0: x_a, 1: x_b, 2: v_a */
-static void FD(PetscReal xa[3], PetscReal xb[3], PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam, const ClothSpringMaterial *m, int which, PetscReal J[9])
+static void FD(PetscReal xa[3], PetscReal xb[3], PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam, const ClothSpringMaterial *m,
+               int which, PetscReal J[9])
 {
   const PetscReal eps = 1e-6;
   PetscReal      *var = which == 0 ? xa : which == 1 ? xb : va;
@@ -66,7 +68,8 @@ int main(int argc, char **argv)
         FD(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &mat, 0, Fx);
         FD(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &mat, 1, Fxb);
         FD(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &mat, 2, Fv);
-        PetscCheck(RelErr(Jv, Fv, 1) < 1e-6, PETSC_COMM_SELF, PETSC_ERR_PLIB, "%s damping Jacobian off by %g", ClothSpringFamilies[fam], (double)RelErr(Jv, Fv, 1));
+        PetscCheck(RelErr(Jv, Fv, 1) < 1e-6, PETSC_COMM_SELF, PETSC_ERR_PLIB, "%s damping Jacobian off by %g", ClothSpringFamilies[fam],
+                   (double)RelErr(Jv, Fv, 1));
         if (!compressed) {
           /* the FD of the full force includes damping's x-dependence, which Baraff-Witkin leaves out: test with kd = 0 */
           ClothSpringMaterial m0 = mat;
@@ -76,11 +79,14 @@ int main(int argc, char **argv)
           ClothSpringEval(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &m0, f, Jx, NULL);
           FD(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &m0, 0, F0);
           FD(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &m0, 1, F0b);
-          PetscCheck(RelErr(Jx, F0, 1) < 1e-6, PETSC_COMM_SELF, PETSC_ERR_PLIB, "stretched %s: df_a/dx_a off by %g", ClothSpringFamilies[fam], (double)RelErr(Jx, F0, 1));
-          PetscCheck(RelErr(Jx, F0b, -1) < 1e-6, PETSC_COMM_SELF, PETSC_ERR_PLIB, "stretched %s: df_a/dx_b off by %g", ClothSpringFamilies[fam], (double)RelErr(Jx, F0b, -1));
+          PetscCheck(RelErr(Jx, F0, 1) < 1e-6, PETSC_COMM_SELF, PETSC_ERR_PLIB, "stretched %s: df_a/dx_a off by %g", ClothSpringFamilies[fam],
+                     (double)RelErr(Jx, F0, 1));
+          PetscCheck(RelErr(Jx, F0b, -1) < 1e-6, PETSC_COMM_SELF, PETSC_ERR_PLIB, "stretched %s: df_a/dx_b off by %g", ClothSpringFamilies[fam],
+                     (double)RelErr(Jx, F0b, -1));
         } else {
           ClothSpringMaterial m0 = mat;
-          PetscReal           F0[9], u[3], l = PetscSqrtReal(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]), axJ = 0, axF = 0, k = fam == CLOTH_STRUCTURAL ? mat.kc : mat.k;
+          PetscReal           F0[9], u[3], l = PetscSqrtReal(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]), axJ = 0, axF = 0,
+                                 k = fam == CLOTH_STRUCTURAL ? mat.kc : mat.k;
 
           m0.kd = 0;
           ClothSpringEval(xa, xb, va, vb, rest, (ClothSpringFamily)fam, &m0, f, Jx, NULL);
@@ -91,10 +97,13 @@ int main(int argc, char **argv)
               axJ += u[i] * Jx[3 * i + j] * u[j];
               axF += u[i] * F0[3 * i + j] * u[j];
               /* exactly -k u u^T: no transverse part */
-              PetscCheck(PetscAbsReal(Jx[3 * i + j] + k * u[i] * u[j]) < 1e-12 * k, PETSC_COMM_SELF, PETSC_ERR_PLIB, "compressed %s: Jacobian is not -k u u^T", ClothSpringFamilies[fam]);
+              PetscCheck(PetscAbsReal(Jx[3 * i + j] + k * u[i] * u[j]) < 1e-12 * k, PETSC_COMM_SELF, PETSC_ERR_PLIB, "compressed %s: Jacobian is not -k u u^T",
+                         ClothSpringFamilies[fam]);
             }
-          PetscCheck(PetscAbsReal(axJ - axF) < 1e-6 * PetscAbsReal(axF), PETSC_COMM_SELF, PETSC_ERR_PLIB, "compressed %s: axial stiffness %g, differences %g", ClothSpringFamilies[fam], (double)axJ, (double)axF);
-          PetscCheck(PetscAbsReal(axJ + k) < 1e-9 * k, PETSC_COMM_SELF, PETSC_ERR_PLIB, "compressed %s uses stiffness %g, not %g", ClothSpringFamilies[fam], (double)-axJ, (double)k);
+          PetscCheck(PetscAbsReal(axJ - axF) < 1e-6 * PetscAbsReal(axF), PETSC_COMM_SELF, PETSC_ERR_PLIB, "compressed %s: axial stiffness %g, differences %g",
+                     ClothSpringFamilies[fam], (double)axJ, (double)axF);
+          PetscCheck(PetscAbsReal(axJ + k) < 1e-9 * k, PETSC_COMM_SELF, PETSC_ERR_PLIB, "compressed %s uses stiffness %g, not %g", ClothSpringFamilies[fam],
+                     (double)-axJ, (double)k);
         }
         checks++;
       }

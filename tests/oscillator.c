@@ -15,7 +15,7 @@ int main(int argc, char **argv)
     const PetscReal         X[6] = {0, 0, 0, L, 0, 0}, mass[2] = {m, m};
     const PetscInt          ends[2] = {0, 1}, pin = 0;
     const ClothSpringFamily fam = CLOTH_STRUCTURAL;
-    const PetscReal         h = T / 2000;
+    const PetscReal         h   = T / 2000;
     Cloth                   cloth;
     PetscReal               prev = 0.1 * L, first = -1, last = -1;
     PetscInt                crossings = 0;
@@ -66,8 +66,10 @@ int main(int argc, char **argv)
     {
       const PetscReal period = (last - first) / (crossings - 1);
 
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-9s period %.6f, 2 pi sqrt(m/k) %.6f, error %.3e\n", integrators[t], (double)period, (double)T, (double)(PetscAbsReal(period - T) / T)));
-      PetscCheck(PetscAbsReal(period - T) < 0.01 * T, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "%s: period %g is not within 1%% of %g", integrators[t], (double)period, (double)T);
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-9s period %.6f, 2 pi sqrt(m/k) %.6f, error %.3e\n", integrators[t], (double)period, (double)T,
+                            (double)(PetscAbsReal(period - T) / T)));
+      PetscCheck(PetscAbsReal(period - T) < 0.01 * T, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "%s: period %g is not within 1%% of %g", integrators[t], (double)period,
+                 (double)T);
     }
     PetscCall(ClothDestroy(&cloth));
   }

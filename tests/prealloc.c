@@ -38,7 +38,8 @@ int main(int argc, char **argv)
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-5s: no mallocs in 20 assemblies, |x| = %.12f\n", types[t], (double)norms[t]));
     PetscCall(ClothDestroy(&cloth));
   }
-  PetscCheck(PetscAbsReal(norms[1] - norms[0]) < 1e-9 * norms[0] && PetscAbsReal(norms[2] - norms[0]) < 1e-9 * norms[0], PETSC_COMM_WORLD, PETSC_ERR_PLIB, "matrix types disagree");
+  PetscCheck(PetscAbsReal(norms[1] - norms[0]) < 1e-9 * norms[0] && PetscAbsReal(norms[2] - norms[0]) < 1e-9 * norms[0], PETSC_COMM_WORLD, PETSC_ERR_PLIB,
+             "matrix types disagree");
   PetscCall(PetscFinalize());
   return 0;
 }

@@ -1,4 +1,4 @@
-"""Contact inside the implicit solve (-hc_contact solve, src/contact.c): a particle the step would
+"""Contact inside the implicit solve (-hc_contact solve, src/contact/constraints.c): a particle the step would
 take into a collider lands on it in that step, the constraints reach the other rank's ghosts, and
 -hc_contact project keeps the projection after the step. The energy this saves at large steps is
 asserted by the stability suite (impact_sphere_h30, impact_box_h30)."""

@@ -56,7 +56,7 @@ def test_cloth_comes_to_rest_on_the_ground(tmp_path, ranks):
 @pytest.mark.parametrize("mu, slides", [(0.2, True), (0.5, False)])
 def test_coulomb_friction_on_an_incline(tmp_path, mu, slides, contact):
     # tilting gravity by 15 degrees over a level ground is the same as an incline: tan 15 = 0.268;
-    # in the solve (src/contact.c; depth 0: every step, however shallow) the particles slide, or stick
+    # in the solve (src/contact/constraints.c; depth 0: every step, however shallow) the particles slide, or stick
     # as a constraint; projected, friction acts after the step
     theta = math.radians(15)
     g = 9.81

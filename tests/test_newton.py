@@ -1,7 +1,7 @@
-"""-hc_newton_its: Newton iterations on the backward Euler step (src/newton.c).
+"""-hc_newton_its: Newton iterations on the backward Euler step (src/integrators/newton.c).
 
 The check is independent of the C code: from two consecutive output frames, this file computes the
-backward Euler residual M (v1 - v0) - h f(x1, v1) itself (spring forces as src/springs.c defines
+backward Euler residual M (v1 - v0) - h f(x1, v1) itself (spring forces as src/model/springs.c defines
 them, gravity) and asserts that the iterations drive it to the tolerance asked for, where the
 paper's single linearisation leaves it large. The scene: a 6x6 drape pulled by its pins at
 (10, 0, 5) m/s with h = 1e-2 s, so that a step moves the pins about the spacing across their
@@ -26,7 +26,7 @@ SCENE = ["-hc_nx", 6, "-hc_ny", 6, "-hc_dt", H, "-hc_steps", STEPS, "-hc_output_
 
 def spring_forces(x, v, springs, family, rest, material, kd):
     """Each particle's spring force: f_a = -k (l - L) u - kd ((v_a - v_b).u) u, k_c for a
-    compressed structural spring (src/springs.c)."""
+    compressed structural spring (src/model/springs.c)."""
     d = x[springs[:, 0]] - x[springs[:, 1]]
     length = np.linalg.norm(d, axis=1)
     u = d / length[:, None]
@@ -42,7 +42,7 @@ def spring_forces(x, v, springs, family, rest, material, kd):
 
 
 def implicit_springs(x, springs, family, rest, material, kd, mass, pinned, threshold=0.2):
-    """The hybrid's split at positions x (src/criterion.c): kappa_F(i) = (h/m_i)(k_F(i) h + 2 kd)
+    """The hybrid's split at positions x (src/integrators/hybrid.c): kappa_F(i) = (h/m_i)(k_F(i) h + 2 kd)
     with k_F(i) the largest tangent stiffness of i's family-F springs; a spring is implicit unless
     both its ends pass its family (a pinned particle passes)."""
     length = np.linalg.norm(x[springs[:, 0]] - x[springs[:, 1]], axis=1)

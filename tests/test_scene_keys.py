@@ -45,12 +45,14 @@ def test_good_scene_with_regions_and_petsc_keys(tmp_path):
     assert "option -ksp_typo 1 was set but never used" in proc.stdout
 
 
-def test_the_known_options_are_every_option_of_help(tmp_path):
-    # the hint's candidate list in src/scene.c must hold every -hc_ option that -help prints
-    proc = run_hycloth(["-help", "-hc_steps", "1", "-hc_output", "none", "-hc_effects", "gravity,drag,wind,plane,sphere,box",
-                        "-hc_mesh", REPO / "meshes" / "square_quad.obj"], cwd=tmp_path)
-    printed = set(re.findall(r"^\s+-(hc_[a-z0-9_]+)", proc.stdout, re.M))
-    assert {"hc_dt", "hc_wind_implicit", "hc_box_min", "hc_mesh"} <= printed
-    source = (REPO / "src" / "scene.c").read_text()
-    missing = sorted(o for o in printed if f'"{o}"' not in source and not re.match(r"hc_region\d+_", o))
-    assert not missing, f"-help prints options that src/scene.c does not know: {missing}"
+# one option of each part that reads options: the hint's candidates are the keys the cloth's option
+# helpers recorded (src/options.c), not a list typed by hand
+@pytest.mark.parametrize("option", ["hc_newton_rtol", "hc_contact_depth", "hc_ksp_fallback", "hc_hybrid_threshold", "hc_blowup_factor",
+                                    "hc_subregion_solve", "hc_compression_ahead", "hc_mesh_merge_tolerance", "hc_pin_velocity", "hc_checkpoint_every"])
+def test_a_misspelt_option_of_any_part_gets_its_hint(tmp_path, option):
+    typo = option[:-2] + option[-1] + option[-2]  # the last two letters swapped
+    path = scene(tmp_path, f"hc_steps: 3\n{typo}: 1\n")
+    proc = run_hycloth(["-options_file_yaml", path, "-hc_output", tmp_path / "x.h5"], cwd=tmp_path, check=False)
+    assert proc.returncode != 0
+    assert f"unknown key '{typo}'; did you mean '{option}'?" in "\n".join(petsc_error_message(proc.stdout + proc.stderr))
+

@@ -49,7 +49,7 @@ H = 1 / 30
 ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
 DRIVER = Path(__file__).resolve().parent / "stability_driver.py"
 
-# Newton iterations on backward Euler (src/newton.c) for the steps that move the cloth by about its
+# Newton iterations on backward Euler (src/integrators/newton.c) for the steps that move the cloth by about its
 # spacing, where the paper's single linearisation cannot see what the step does (finding 5)
 NEWTON = ["-hc_newton_its", 20]
 INTEGRATOR_ARGS = {
@@ -307,7 +307,7 @@ FINDINGS = [
     "3. **The blow-up detection and energy that comes in from outside.** Its bound is 10 times the cloth's "
     "energy scale, m_total 9.81 L for a cloth at rest. A cloth dragged by its pins at 10 m/s was stopped as a "
     "blow-up after 0.2 s at h = 1e-3 s: fixed, the scale now counts 2 m_total |u|^2 for pins moving at u "
-    "(`src/blowup.c`). Still flagged: a cloth falling freely for about 2 s (about 10 times its size; the impact "
+    "(`src/integrators/blowup.c`). Still flagged: a cloth falling freely for about 2 s (about 10 times its size; the impact "
     "cases have a floor), and a free cloth blown up to the speed of a strong wind.",
     "4. **A state set from Python after set-up (fixed).** The output's `initial_kinetic_energy` and "
     "`initial_potential_energy` and the blow-up detection's energy scale were those of the state at set-up, "
@@ -323,7 +323,7 @@ FINDINGS = [
     "flag's first gusts at 1/30 s: up to 9.4 S above the wind's work bound (`wind_gusts_h30`); pins at 11 m/s "
     "at 1e-2 s: +0.01 to 0.02 S in the first step (`fast_pins_h100`). At steps where the relative motion per "
     "step is below about the spacing the bounds hold (`random_velocity`, `wind_gusts` at 1e-2 s, "
-    "`fast_pins_h3e-3`). `-hc_newton_its N` (src/newton.c) iterates the step to backward Euler: each "
+    "`fast_pins_h3e-3`). `-hc_newton_its N` (src/integrators/newton.c) iterates the step to backward Euler: each "
     "iteration relinearises at the last iterate's end state and solves the same system, with a backtracking "
     "line search, until the residual is below `-hc_newton_rtol` (1e-4). With N = 20 the three cases meet "
     "their bounds (-0.42 S, -1.14 S and -0.08 S), at about ten times the KSP iterations of those steps. "
@@ -332,13 +332,13 @@ FINDINGS = [
     "linearised with the stretched side's k, ten times softer than k_c: the step compressed it as if soft and "
     "the energy, counted with k_c, rose (a pin dragged along its row at 10 m/s: +0.0019 S in one step of 1 ms; "
     "`fast_pins_h3e-3`: +0.011 S). Such a spring now gets the compressed Jacobian, -k_c u u^T, when its current "
-    "velocity takes it past its rest length within the step (`src/system.c`): -0.005 S and -0.017 S.",
+    "velocity takes it past its rest length within the step (`src/model/springs.c`, `-hc_compression_ahead`): -0.005 S and -0.017 S.",
     "7. **Degenerate geometry is handled.** Springs shorter than 1e-12 of their rest length (`degenerate_1e-13`), "
     "of length exactly 0 (`coincident`) and 1e-7 m long at rest (`folded_mesh`) give no NaN and no division by "
     "zero. An OBJ file with coincident vertices is rejected even at `-hc_mesh_merge_tolerance 0` (as "
     "docs/meshes.md says), so a spring of rest length 0 can come only from the C API (`ClothSetSprings`).",
     "8. **A flaky error parser (fixed).** Under mpiexec rank 0's stdout is a terminal, so the progress line "
-    "(`src/cloth.c`, no newline of its own) was printed, and a PETSc error that followed it began on the same "
+    "(`src/cloth/run.c`, no newline of its own) was printed, and a PETSc error that followed it began on the same "
     "line: `tests/conftest.py`'s `petsc_error_message` then missed the whole message and "
     "`test_explicit_blowup_names_the_particle_and_a_safe_step[2]` failed about one run in two. It now finds "
     "the prefix anywhere in a line; the progress line is also off under mpiexec by default now (`-hc_progress`).",

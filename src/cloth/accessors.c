@@ -7,7 +7,8 @@ PetscErrorCode ClothSetTimeStep(Cloth cloth, PetscReal dt)
 {
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
-  PetscCheck(dt > 0 && !PetscIsInfOrNanReal(dt), PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Time step must be finite and positive, not %g", (double)dt);
+  PetscCheck(dt > 0 && !PetscIsInfOrNanReal(dt), PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Time step must be finite and positive, not %g",
+             (double)dt);
   cloth->dt = dt;
   PetscFunctionReturn(0);
 }
@@ -144,7 +145,8 @@ PetscErrorCode ClothSetParticles(Cloth cloth, PetscInt np, const PetscReal X[], 
   PetscCall(PetscMalloc3(3 * np, &mesh->X, np, &mesh->mass, np, &mesh->pinned));
   for (PetscInt p = 0; p < np; p++) {
     for (PetscInt c = 0; c < 3; c++) {
-      PetscCheck(!PetscIsInfOrNanReal(X[3 * p + c]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Particle %" PetscInt_FMT " has a non-finite coordinate", p);
+      PetscCheck(!PetscIsInfOrNanReal(X[3 * p + c]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE,
+                 "Particle %" PetscInt_FMT " has a non-finite coordinate", p);
       mesh->X[3 * p + c] = X[3 * p + c];
     }
     mesh->mass[p]   = mass[p];
@@ -166,7 +168,9 @@ PetscErrorCode ClothSetSprings(Cloth cloth, PetscInt ns, const PetscInt ends[], 
   for (PetscInt s = 0; s < ns; s++) {
     const PetscInt a = ends[2 * s], b = ends[2 * s + 1];
 
-    PetscCheck(a >= 0 && a < mesh->np && b >= 0 && b < mesh->np && a != b, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Spring %" PetscInt_FMT " joins particles %" PetscInt_FMT " and %" PetscInt_FMT ": need two different particles in 0..%" PetscInt_FMT, s, a, b, mesh->np - 1);
+    PetscCheck(a >= 0 && a < mesh->np && b >= 0 && b < mesh->np && a != b, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE,
+               "Spring %" PetscInt_FMT " joins particles %" PetscInt_FMT " and %" PetscInt_FMT ": need two different particles in 0..%" PetscInt_FMT, s, a, b,
+               mesh->np - 1);
     mesh->ends[2 * s]     = a;
     mesh->ends[2 * s + 1] = b;
     mesh->family[s]       = family[s];

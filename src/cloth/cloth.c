@@ -15,8 +15,8 @@ PetscClassId  CLOTH_CLASSID;
 PetscLogStage CLOTH_StageFirst, CLOTH_StageSteps;
 PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton;
 
-const char *const        ClothSpringFamilies[] = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
-static const char *const ClothOrient[]         = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
+const char *const        ClothSpringFamilies[]   = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
+static const char *const ClothOrient[]           = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
 static PetscBool         ClothPackageInitialized = PETSC_FALSE;
 
 /*@C
@@ -62,22 +62,23 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   PetscValidPointer(cloth, 2);
   PetscCall(ClothInitializePackage());
   PetscCall(PetscHeaderCreate(c, CLOTH_CLASSID, "Cloth", "Mass-spring cloth", "Cloth", comm, ClothDestroy, ClothView));
-  c->dt                                = 1e-3;
-  c->steps                             = 2000;
-  c->shape.nx = c->shape.ny            = 32;
-  c->shape.width = c->shape.height     = 1.0;
-  c->shape.density                     = 0.2;
-  c->shape.initial_stretch             = 1.0;
-  c->mat.family[CLOTH_STRUCTURAL]      = (ClothSpringMaterial){25.0, 250.0, 0.005};
-  c->mat.family[CLOTH_SHEAR]           = (ClothSpringMaterial){10.0, 10.0, 0.005};
-  c->mat.family[CLOTH_BENDING]         = (ClothSpringMaterial){0.5, 0.5, 0.005};
-  c->mat.compression_ahead             = PETSC_TRUE;
-  c->run.output_every                  = 20;
-  c->run.restart_step                  = -1;
+  c->dt       = 1e-3;
+  c->steps    = 2000;
+  c->shape.nx = c->shape.ny = 32;
+  c->shape.width = c->shape.height = 1.0;
+  c->shape.density                 = 0.2;
+  c->shape.initial_stretch         = 1.0;
+  c->shape.merge_tolerance         = 1e-9;
+  c->mat.family[CLOTH_STRUCTURAL]  = (ClothSpringMaterial){25.0, 250.0, 0.005};
+  c->mat.family[CLOTH_SHEAR]       = (ClothSpringMaterial){10.0, 10.0, 0.005};
+  c->mat.family[CLOTH_BENDING]     = (ClothSpringMaterial){0.5, 0.5, 0.005};
+  c->mat.compression_ahead         = PETSC_TRUE;
+  c->run.output_every              = 20;
+  c->run.restart_step              = -1;
   /* a terminal, but not under mpiexec: Open MPI gives every rank a pseudo-terminal as stdout,
      even when the job's output goes to a file, and the line would fill batch logs */
-  c->run.progress             = (PetscBool)(isatty(STDOUT_FILENO) && !getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMI_RANK"));
-  c->layout.reverse_forces    = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
+  c->run.progress                  = (PetscBool)(isatty(STDOUT_FILENO) && !getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMI_RANK"));
+  c->layout.reverse_forces         = PETSC_TRUE; /* measured faster than redundant (docs/distributed_bench.md) */
   PetscCall(PetscStrncpy(c->run.output, "hycloth.h5", sizeof(c->run.output)));
   PetscCall(PetscStrncpy(c->pins.names, "top_left,top_right", sizeof(c->pins.names)));
   PetscCall(ClothSplitCreate(&c->split));
@@ -93,33 +94,50 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
 /* The grid, the mesh file and the initial state */
 static PetscErrorCode ShapeSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
-  MPI_Comm           comm  = PetscObjectComm((PetscObject)cloth);
-  ClothShapeOptions *shape = &cloth->shape;
+  MPI_Comm           comm   = PetscObjectComm((PetscObject)cloth);
+  ClothShapeOptions *shape  = &cloth->shape;
   PetscInt           orient = shape->horizontal;
   PetscBool          set;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)", shape->mesh_file, sizeof(shape->mesh_file), &set));
-  PetscCheck(!set || shape->mesh_file[0], comm, PETSC_ERR_USER_INPUT, "-hc_mesh needs a file name (a Wavefront OBJ file)");
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)",
+                               shape->mesh_file, sizeof(shape->mesh_file), &set));
+  PetscCall(ClothOptionsRequire((PetscBool)(!set || shape->mesh_file[0]), "-hc_mesh needs a file name (a Wavefront OBJ file)"));
+  /* read only with a mesh file, so that a scene giving it without one is told so (model/scene.c) */
+  if (shape->mesh_file[0])
+    PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_mesh_merge_tolerance",
+                               "Vertices of -hc_mesh closer than this fraction of the bounding-box diagonal are duplicates (rejected)", CLOTH_NONNEGATIVE,
+                               &shape->merge_tolerance, NULL));
+  else PetscCall(ClothOptionsRecordKey("-hc_mesh_merge_tolerance"));
   PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_nx", "Grid particles along the width", PETSC_MIN_INT, &shape->nx, NULL));
   PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_ny", "Grid particles along the height", PETSC_MIN_INT, &shape->ny, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_width", "Cloth width (m)", CLOTH_UNCHECKED, &shape->width, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_height", "Cloth height (m)", CLOTH_UNCHECKED, &shape->height, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_density", "Areal density (kg/m^2); each particle carries the area nearest to it", CLOTH_UNCHECKED, &shape->density, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_mass", "Mass of every particle (kg); overrides -hc_density", CLOTH_UNCHECKED, &shape->particle_mass, &set));
-  PetscCheck(!set || shape->particle_mass > 0, comm, PETSC_ERR_USER_INPUT, "-hc_mass must be a finite positive number, not %g", (double)shape->particle_mass);
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_density", "Areal density (kg/m^2); each particle carries the area nearest to it", CLOTH_UNCHECKED,
+                             &shape->density, NULL));
+  PetscCall(
+    ClothOptionsReal(PetscOptionsObject, comm, "-hc_mass", "Mass of every particle (kg); overrides -hc_density", CLOTH_UNCHECKED, &shape->particle_mass, &set));
+  PetscCall(
+    ClothOptionsRequire((PetscBool)(!set || shape->particle_mass > 0), "-hc_mass must be a finite positive number, not %g", (double)shape->particle_mass));
   PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_orientation", "Grid hanging in the x-z plane or lying in the x-y plane", ClothOrient, 2, &orient, NULL));
   shape->horizontal = (PetscBool)orient;
-  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_origin", "Position of particle (0,0), the top-left corner: x,y,z (m)", "x,y,z", shape->origin, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_initial_stretch", "Initial positions: the rest shape scaled by this factor about its centroid", CLOTH_POSITIVE, &shape->initial_stretch, NULL));
+  PetscCall(
+    ClothOptionsVec3(PetscOptionsObject, comm, "-hc_origin", "Position of particle (0,0), the top-left corner: x,y,z (m)", "x,y,z", shape->origin, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_initial_stretch", "Initial positions: the rest shape scaled by this factor about its centroid",
+                             CLOTH_POSITIVE, &shape->initial_stretch, NULL));
   if (!shape->user_mesh && !shape->mesh_file[0]) { /* the grid's own options */
-    PetscCheck(shape->nx >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_nx must be at least 2, not %" PetscInt_FMT, shape->nx);
-    PetscCheck(shape->ny >= 2, comm, PETSC_ERR_USER_INPUT, "-hc_ny must be at least 2, not %" PetscInt_FMT, shape->ny);
-    PetscCheck((PetscReal)shape->nx * shape->ny < PETSC_MAX_INT / 16, comm, PETSC_ERR_USER_INPUT, "-hc_nx %" PetscInt_FMT " x -hc_ny %" PetscInt_FMT " is too many particles for 32-bit indices", shape->nx, shape->ny);
-    PetscCheck(!PetscIsInfOrNanReal(shape->width) && shape->width > 0, comm, PETSC_ERR_USER_INPUT, "-hc_width must be a finite positive number, not %g", (double)shape->width);
-    PetscCheck(!PetscIsInfOrNanReal(shape->height) && shape->height > 0, comm, PETSC_ERR_USER_INPUT, "-hc_height must be a finite positive number, not %g", (double)shape->height);
+    PetscCall(ClothOptionsRequire((PetscBool)(shape->nx >= 2), "-hc_nx must be at least 2, not %" PetscInt_FMT, shape->nx));
+    PetscCall(ClothOptionsRequire((PetscBool)(shape->ny >= 2), "-hc_ny must be at least 2, not %" PetscInt_FMT, shape->ny));
+    PetscCall(ClothOptionsRequire((PetscBool)((PetscReal)shape->nx * shape->ny < PETSC_MAX_INT / 16),
+                                  "-hc_nx %" PetscInt_FMT " x -hc_ny %" PetscInt_FMT " is too many particles for 32-bit indices", shape->nx, shape->ny));
+    PetscCall(ClothOptionsRequire((PetscBool)(!PetscIsInfOrNanReal(shape->width) && shape->width > 0), "-hc_width must be a finite positive number, not %g",
+                                  (double)shape->width));
+    PetscCall(ClothOptionsRequire((PetscBool)(!PetscIsInfOrNanReal(shape->height) && shape->height > 0), "-hc_height must be a finite positive number, not %g",
+                                  (double)shape->height));
   }
-  if (!shape->user_mesh && shape->particle_mass <= 0) PetscCheck(!PetscIsInfOrNanReal(shape->density) && shape->density > 0, comm, PETSC_ERR_USER_INPUT, "-hc_density must be a finite positive number, not %g", (double)shape->density);
+  if (!shape->user_mesh && shape->particle_mass <= 0)
+    PetscCall(ClothOptionsRequire((PetscBool)(!PetscIsInfOrNanReal(shape->density) && shape->density > 0),
+                                  "-hc_density must be a finite positive number, not %g", (double)shape->density));
   PetscFunctionReturn(0);
 }
 
@@ -134,12 +152,16 @@ static PetscErrorCode MaterialsSetFromOptions(PetscOptionItems *PetscOptionsObje
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_ks", "Structural stretch stiffness (N/m)", CLOTH_POSITIVE, &m[CLOTH_STRUCTURAL].k, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kc", "Structural compression stiffness (N/m)", CLOTH_POSITIVE, &m[CLOTH_STRUCTURAL].kc, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kshear", "Shear spring stiffness (N/m)", CLOTH_NONNEGATIVE, &m[CLOTH_SHEAR].k, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kbend", "Bending spring stiffness (N/m); 0 makes bending springs inert", CLOTH_NONNEGATIVE, &m[CLOTH_BENDING].k, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kd", "Damping coefficient along every spring (N s/m)", CLOTH_NONNEGATIVE, &m[CLOTH_STRUCTURAL].kd, &set));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_kbend", "Bending spring stiffness (N/m); 0 makes bending springs inert", CLOTH_NONNEGATIVE,
+                             &m[CLOTH_BENDING].k, NULL));
+  PetscCall(
+    ClothOptionsReal(PetscOptionsObject, comm, "-hc_kd", "Damping coefficient along every spring (N s/m)", CLOTH_NONNEGATIVE, &m[CLOTH_STRUCTURAL].kd, &set));
   if (set) m[CLOTH_SHEAR].kd = m[CLOTH_BENDING].kd = m[CLOTH_STRUCTURAL].kd;
   m[CLOTH_SHEAR].kc   = m[CLOTH_SHEAR].k;
   m[CLOTH_BENDING].kc = m[CLOTH_BENDING].k;
-  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_compression_ahead", "A stretched structural spring the step will compress gets the compressed Jacobian (ours; false runs the paper's step as written)", &cloth->mat.compression_ahead, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_compression_ahead",
+                             "A stretched structural spring the step will compress gets the compressed Jacobian (ours; false runs the paper's step as written)",
+                             &cloth->mat.compression_ahead, NULL));
   PetscCall(ClothRegionsSetFromOptions(PetscOptionsObject, cloth));
   PetscFunctionReturn(0);
 }
@@ -150,10 +172,13 @@ static PetscErrorCode PinsSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   PetscBool set;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_pins", "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", cloth->pins.names, sizeof(cloth->pins.names), &set));
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_pins",
+                               "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", cloth->pins.names,
+                               sizeof(cloth->pins.names), &set));
   /* the names are the grid's corners and edges: a mesh file pins by -hc_pin_indices only */
   if (cloth->shape.mesh_file[0] && !set) PetscCall(PetscStrncpy(cloth->pins.names, "none", sizeof(cloth->pins.names)));
-  PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_pin_velocity", "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "vx,vy,vz", cloth->pins.velocity, NULL));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_pin_velocity",
+                             "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "vx,vy,vz", cloth->pins.velocity, NULL));
   PetscCall(ClothOptionsIntArray(PetscOptionsObject, "-hc_pin_indices", "Pinned particles by input index", pins, &npin, &set));
   if (set) PetscCall(ClothSetPinned(cloth, npin, pins));
   PetscFunctionReturn(0);
@@ -169,27 +194,37 @@ static PetscErrorCode RunSetFromOptions(PetscOptionItems *PetscOptionsObject, Cl
 
   PetscFunctionBegin;
   PetscCall(PetscStrncpy(output, run->output, sizeof(output)));
-  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_output", "HDF5 output file (an XDMF file is written beside it); none for no output", output, sizeof(output), NULL));
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_output", "HDF5 output file (an XDMF file is written beside it); none for no output", output,
+                               sizeof(output), NULL));
   PetscCall(PetscStrcmp(output, "none", &none));
   PetscCall(PetscStrncpy(run->output, none ? "" : output, sizeof(run->output)));
   PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_output_every", "Write positions and velocities every K steps", 1, &run->output_every, NULL));
-  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_checkpoint", "Checkpoint file: the whole state, replaced atomically every -hc_checkpoint_every steps and at the end", run->checkpoint, sizeof(run->checkpoint), &set));
-  PetscCheck(!set || run->checkpoint[0], comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint needs a file name");
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_checkpoint",
+                               "Checkpoint file: the whole state, replaced atomically every -hc_checkpoint_every steps and at the end", run->checkpoint,
+                               sizeof(run->checkpoint), &set));
+  PetscCall(ClothOptionsRequire((PetscBool)(!set || run->checkpoint[0]), "-hc_checkpoint needs a file name"));
   if (!run->checkpoint_every) run->checkpoint_every = run->output_every;
-  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_checkpoint_every", "Write the checkpoint every K steps (default: -hc_output_every)", 1, &run->checkpoint_every, &checkpoint_every_set));
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_checkpoint_every", "Write the checkpoint every K steps (default: -hc_output_every)", 1,
+                            &run->checkpoint_every, &checkpoint_every_set));
   if (!checkpoint_every_set) run->checkpoint_every = run->output_every;
   /* a checkpoint at an output step only: the output file then holds every step up to it, and a restart appends to it */
-  PetscCheck(!run->checkpoint[0] || !run->output[0] || run->checkpoint_every % run->output_every == 0, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint_every %" PetscInt_FMT " must be a multiple of -hc_output_every %" PetscInt_FMT, run->checkpoint_every, run->output_every);
+  PetscCall(ClothOptionsRequire((PetscBool)(!run->checkpoint[0] || !run->output[0] || run->checkpoint_every % run->output_every == 0),
+                                "-hc_checkpoint_every %" PetscInt_FMT " must be a multiple of -hc_output_every %" PetscInt_FMT, run->checkpoint_every,
+                                run->output_every));
   if (run->checkpoint[0] && run->output[0]) {
     PetscCall(PetscStrcmp(run->checkpoint, run->output, &set));
-    PetscCheck(!set, comm, PETSC_ERR_USER_INPUT, "-hc_checkpoint %s must not be the -hc_output file", run->checkpoint);
+    PetscCall(ClothOptionsRequire((PetscBool)(!set), "-hc_checkpoint %s must not be the -hc_output file", run->checkpoint));
   }
-  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_restart", "Resume from this checkpoint file (written by -hc_checkpoint) with the run's own options", run->restart, sizeof(run->restart), &set));
-  PetscCheck(!set || run->restart[0], comm, PETSC_ERR_USER_INPUT, "-hc_restart needs a file name (a checkpoint written by -hc_checkpoint)");
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_restart", "Resume from this checkpoint file (written by -hc_checkpoint) with the run's own options",
+                               run->restart, sizeof(run->restart), &set));
+  PetscCall(ClothOptionsRequire((PetscBool)(!set || run->restart[0]), "-hc_restart needs a file name (a checkpoint written by -hc_checkpoint)"));
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_monitor", "Print a line per output step", &run->monitor, NULL));
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_view", "Print the set-up", &run->view, NULL));
-  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_progress", "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)", &run->progress, NULL));
-  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_test_jacobian", "Check the effects' Jacobian blocks against finite differences at set-up", &run->test_jacobian, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_progress",
+                             "Keep a progress line with the time left on stdout (default: when stdout is a terminal and the run was not started by mpiexec)",
+                             &run->progress, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_test_jacobian", "Check the effects' Jacobian blocks against finite differences at set-up",
+                             &run->test_jacobian, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -197,12 +232,15 @@ static PetscErrorCode RunSetFromOptions(PetscOptionItems *PetscOptionsObject, Cl
 static PetscErrorCode LayoutSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
   const char *const modes[] = {"redundant", "reverse"}; /* index = reverse_forces */
-  PetscInt          mode    = cloth->layout.reverse_forces, part = cloth->layout.partitioner;
+  PetscInt          mode = cloth->layout.reverse_forces, part = cloth->layout.partitioner;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ghost_forces", "Springs across ranks: computed on both ranks (redundant), or once and the ghost share added back (reverse)", modes, 2, &mode, NULL));
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ghost_forces",
+                              "Springs across ranks: computed on both ranks (redundant), or once and the ghost share added back (reverse)", modes, 2, &mode,
+                              NULL));
   cloth->layout.reverse_forces = (PetscBool)mode;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)", ClothPartitioners, 4, &part, NULL));
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)",
+                              ClothPartitioners, 4, &part, NULL));
   cloth->layout.partitioner = (ClothPartitioner)part;
   PetscFunctionReturn(0);
 }
@@ -239,6 +277,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(ClothBlowupSetFromOptions(PetscOptionsObject, cloth));
   PetscCall(LayoutSetFromOptions(PetscOptionsObject, cloth));
   PetscOptionsEnd();
+  PetscCall(ClothOptionsCheck(comm));
 
   PetscCall(ClothEffectsDestroy(cloth));
   PetscCall(ClothEffectsCreate(cloth));
@@ -272,7 +311,9 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   cloth->layout.np_global     = cloth->mesh.np;
   cloth->layout.nfaces_global = cloth->mesh.nfaces;
   cloth->layout.face_size     = cloth->mesh.face_size;
-  for (PetscInt p = 0; p < cloth->mesh.np; p++) PetscCheck(!PetscIsInfOrNanReal(cloth->mesh.mass[p]) && cloth->mesh.mass[p] > 0, comm, PETSC_ERR_USER_INPUT, "particle mass must be a finite positive number, not %g", (double)cloth->mesh.mass[p]);
+  for (PetscInt p = 0; p < cloth->mesh.np; p++)
+    PetscCheck(!PetscIsInfOrNanReal(cloth->mesh.mass[p]) && cloth->mesh.mass[p] > 0, comm, PETSC_ERR_USER_INPUT,
+               "particle mass must be a finite positive number, not %g", (double)cloth->mesh.mass[p]);
   PetscCall(ClothMeshApplyRegions(cloth, &cloth->mesh));
   PetscCall(ClothMeshApplyPins(cloth, &cloth->mesh));
   cloth->layout.npinned_global = 0;

@@ -70,8 +70,8 @@ PetscErrorCode ClothStep(Cloth cloth)
 /* Options given but never read, after the first step (by then every solver has read its own) */
 static PetscErrorCode WarnUnusedOptions(Cloth cloth)
 {
-  PetscInt  n;
-  char    **names, **values;
+  PetscInt n;
+  char   **names, **values;
 
   PetscFunctionBegin;
   PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
@@ -80,7 +80,9 @@ static PetscErrorCode WarnUnusedOptions(Cloth cloth)
 
     /* read only at PetscFinalize */
     PetscCall(PetscStrInList(names[i], "options_left,malloc_dump,malloc_debug,objects_dump,memory_view,log_view,log_view_memory", ',', &finalize_only));
-    if (!finalize_only) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: option -%s%s%s was set but never used: misspelled, or not for this scene?\n", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
+    if (!finalize_only)
+      PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: option -%s%s%s was set but never used: misspelled, or not for this scene?\n",
+                            names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
   }
   PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
   PetscFunctionReturn(0);
@@ -98,7 +100,12 @@ static PetscErrorCode Monitor(Cloth cloth, PetscLogDouble start, PetscInt first)
   PetscCall(PetscTime(&now));
   elapsed = now - start;
   left    = elapsed / (cloth->step - first) * (cloth->steps - cloth->step);
-  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "%6" PetscInt_FMT " t %.4f E %.6e (K %.3e U %.6e) implicit %" PetscInt_FMT " (%.1f%%) subregions %" PetscInt_FMT " (largest %" PetscInt_FMT ", %" PetscInt_FMT " across ranks) KSP %" PetscInt_FMT " %s res %.2e | %.1f s, %.1f s left\n", s->step, (double)s->time, (double)(s->kinetic_energy + s->potential_energy), (double)s->kinetic_energy, (double)s->potential_energy, s->implicit_particles, 100.0 * s->implicit_particles / PetscMax(1, nfree), s->subregions, s->largest_subregion, s->crossing_subregions, s->ksp_iterations, s->ksp_reason ? KSPConvergedReasons[s->ksp_reason] : "-", (double)s->ksp_residual, elapsed, left));
+  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth),
+                        "%6" PetscInt_FMT " t %.4f E %.6e (K %.3e U %.6e) implicit %" PetscInt_FMT " (%.1f%%) subregions %" PetscInt_FMT
+                        " (largest %" PetscInt_FMT ", %" PetscInt_FMT " across ranks) KSP %" PetscInt_FMT " %s res %.2e | %.1f s, %.1f s left\n",
+                        s->step, (double)s->time, (double)(s->kinetic_energy + s->potential_energy), (double)s->kinetic_energy, (double)s->potential_energy,
+                        s->implicit_particles, 100.0 * s->implicit_particles / PetscMax(1, nfree), s->subregions, s->largest_subregion, s->crossing_subregions,
+                        s->ksp_iterations, s->ksp_reason ? KSPConvergedReasons[s->ksp_reason] : "-", (double)s->ksp_residual, elapsed, left));
   PetscFunctionReturn(0);
 }
 
@@ -131,7 +138,8 @@ static PetscErrorCode RunSteps(Cloth cloth)
     if (tty && (now - last > 0.5 || cloth->step == cloth->steps)) {
       const PetscReal left = (now - start) / (cloth->step - first) * (cloth->steps - cloth->step);
 
-      printf("\rstep %" PetscInt_FMT "/%" PetscInt_FMT "  t %.3f  %.0f s elapsed, %.0f s left   ", cloth->step, cloth->steps, (double)cloth->time, now - start, (double)left);
+      printf("\rstep %" PetscInt_FMT "/%" PetscInt_FMT "  t %.3f  %.0f s elapsed, %.0f s left   ", cloth->step, cloth->steps, (double)cloth->time, now - start,
+             (double)left);
       if (cloth->step == cloth->steps) printf("\n");
       fflush(stdout);
       last = now;
@@ -158,4 +166,3 @@ PetscErrorCode ClothRun(Cloth cloth)
   if (cloth->out) PetscCall(ClothOutputClose(cloth, PETSC_TRUE));
   PetscFunctionReturn(0);
 }
-

@@ -19,10 +19,21 @@ PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
   PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
   PetscCall(PetscObjectPrintClassNamePrefixType((PetscObject)cloth, viewer));
   PetscCall(PetscViewerASCIIPushTab(viewer));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "integrator %s, dt %g, %" PetscInt_FMT " steps, hybrid threshold %g\n", ((PetscObject)cloth)->type_name, (double)cloth->dt, cloth->steps, (double)cloth->split->threshold));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "particles %" PetscInt_FMT " (%" PetscInt_FMT " pinned) on %d ranks; springs structural %" PetscInt_FMT ", shear %" PetscInt_FMT ", bending %" PetscInt_FMT "\n", cloth->layout.np_global, cloth->layout.npinned_global, size, cloth->layout.counts[0], cloth->layout.counts[1], cloth->layout.counts[2]));
-  if (cloth->setupcalled) PetscCall(PetscViewerASCIIPrintf(viewer, "partition %s: edge cut %" PetscInt_FMT " springs (%.2f%%), load imbalance %.3f\n", ClothPartitioners[cloth->layout.partitioner], cloth->layout.edge_cut, 100.0 * cloth->layout.edge_cut / PetscMax(1, cloth->layout.counts[0] + cloth->layout.counts[1] + cloth->layout.counts[2]), (double)cloth->layout.load_imbalance));
-  for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) PetscCall(PetscViewerASCIIPrintf(viewer, "%s: k %g, kc %g, kd %g\n", ClothSpringFamilies[f], (double)cloth->mat.family[f].k, (double)cloth->mat.family[f].kc, (double)cloth->mat.family[f].kd));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "integrator %s, dt %g, %" PetscInt_FMT " steps, hybrid threshold %g\n", ((PetscObject)cloth)->type_name,
+                                   (double)cloth->dt, cloth->steps, (double)cloth->split->threshold));
+  PetscCall(PetscViewerASCIIPrintf(viewer,
+                                   "particles %" PetscInt_FMT " (%" PetscInt_FMT " pinned) on %d ranks; springs structural %" PetscInt_FMT
+                                   ", shear %" PetscInt_FMT ", bending %" PetscInt_FMT "\n",
+                                   cloth->layout.np_global, cloth->layout.npinned_global, size, cloth->layout.counts[0], cloth->layout.counts[1],
+                                   cloth->layout.counts[2]));
+  if (cloth->setupcalled)
+    PetscCall(PetscViewerASCIIPrintf(viewer, "partition %s: edge cut %" PetscInt_FMT " springs (%.2f%%), load imbalance %.3f\n",
+                                     ClothPartitioners[cloth->layout.partitioner], cloth->layout.edge_cut,
+                                     100.0 * cloth->layout.edge_cut / PetscMax(1, cloth->layout.counts[0] + cloth->layout.counts[1] + cloth->layout.counts[2]),
+                                     (double)cloth->layout.load_imbalance));
+  for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++)
+    PetscCall(PetscViewerASCIIPrintf(viewer, "%s: k %g, kc %g, kd %g\n", ClothSpringFamilies[f], (double)cloth->mat.family[f].k,
+                                     (double)cloth->mat.family[f].kc, (double)cloth->mat.family[f].kd));
   PetscCall(PetscViewerASCIIPrintf(viewer, "effects:"));
   PetscCall(PetscViewerASCIIUseTabs(viewer, PETSC_FALSE));
   if (!cloth->effects) PetscCall(PetscViewerASCIIPrintf(viewer, " none"));
@@ -36,10 +47,13 @@ PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
 
     PetscCall(ClothEffectsHaveColliders(cloth, &colliders));
     PetscCall(ClothNewtonView(cloth, newton, sizeof(newton)));
-    PetscCall(PetscViewerASCIIPrintf(viewer, "implicit step: %s; failed solves: %s; contact: %s\n", newton, cloth->system->fallback ? "taken on by CG" : "stand", !colliders ? "no collider" : cloth->contact->solve ? "in the solve" : "projected after the step"));
+    PetscCall(PetscViewerASCIIPrintf(viewer, "implicit step: %s; failed solves: %s; contact: %s\n", newton,
+                                     cloth->system->fallback ? "taken on by CG" : "stand",
+                                     !colliders              ? "no collider"
+                                     : cloth->contact->solve ? "in the solve"
+                                                             : "projected after the step"));
     PetscCall(KSPView(cloth->system->ksp, viewer));
   }
   PetscCall(PetscViewerASCIIPopTab(viewer));
   PetscFunctionReturn(0);
 }
-

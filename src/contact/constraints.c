@@ -40,9 +40,15 @@ PetscErrorCode ClothContactSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   PetscInt          mode    = cloth->contact->solve;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_contact", "Colliders with implicit or hybrid: solve (particles the step would take inside are held on the surface within the implicit solve) or project (pushed out after the step)", modes, 2, &mode, NULL));
+  PetscCall(
+    ClothOptionsEList(PetscOptionsObject, "-hc_contact",
+                      "Colliders with implicit or hybrid: solve (particles the step would take inside are held on the surface within the implicit solve) or project (pushed out after the step)",
+                      modes, 2, &mode, NULL));
   cloth->contact->solve = (PetscBool)mode;
-  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_contact_depth", "With -hc_contact solve: solve the step again with its contacts only when a particle would end deeper inside a collider than this fraction of its shortest spring (0: whenever one enters)", CLOTH_NONNEGATIVE, &cloth->contact->depth, NULL));
+  PetscCall(
+    ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_contact_depth",
+                     "With -hc_contact solve: solve the step again with its contacts only when a particle would end deeper inside a collider than this fraction of its shortest spring (0: whenever one enters)",
+                     CLOTH_NONNEGATIVE, &cloth->contact->depth, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -60,7 +66,8 @@ PetscErrorCode ClothContactSetUp(Cloth cloth)
   PetscFunctionBegin;
   PetscCall(ClothEffectsHaveColliders(cloth, &colliders));
   if (!colliders || !cloth->contact->solve || !ClothHasSystem(cloth)) PetscFunctionReturn(0);
-  PetscCall(PetscCalloc5(nt, &cloth->contact->kind, 3 * nt, &cloth->contact->normal, 3 * nt, &cloth->contact->dv, cloth->nlocal, &cloth->contact->removed, cloth->nlocal, &cloth->contact->friction));
+  PetscCall(PetscCalloc5(nt, &cloth->contact->kind, 3 * nt, &cloth->contact->normal, 3 * nt, &cloth->contact->dv, cloth->nlocal, &cloth->contact->removed,
+                         cloth->nlocal, &cloth->contact->friction));
   /* each owned particle's shortest spring: the scale of a deep penetration */
   PetscCall(PetscMalloc1(cloth->nlocal, &cloth->contact->spacing));
   for (PetscInt l = 0; l < cloth->nlocal; l++) cloth->contact->spacing[l] = PETSC_MAX_REAL;
@@ -105,7 +112,8 @@ static inline void Filter(Cloth cloth, PetscInt l, PetscReal S[9])
 }
 
 /* The clearance of particle l's end position x + h (v + dv) and the collider's normal and friction there */
-static inline void EndClearance(Cloth cloth, const PetscScalar *x, const PetscScalar *v, const PetscScalar *dv, PetscInt l, PetscReal *d, PetscReal n[3], PetscReal *mu)
+static inline void EndClearance(Cloth cloth, const PetscScalar *x, const PetscScalar *v, const PetscScalar *dv, PetscInt l, PetscReal *d, PetscReal n[3],
+                                PetscReal *mu)
 {
   PetscReal end[3];
 
@@ -121,7 +129,7 @@ static inline void EndClearance(Cloth cloth, const PetscScalar *x, const PetscSc
 PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
 {
   const PetscInt     nl = cloth->nlocal, nt = nl + cloth->nghost;
-  const PetscReal    h  = cloth->dt;
+  const PetscReal    h = cloth->dt;
   const PetscScalar *x, *v, *dv;
   PetscInt           found = 0, total, deep = 0, anydeep;
   PetscReal         *owned, *local;
@@ -159,11 +167,11 @@ PetscErrorCode ClothContactDetect(Cloth cloth, Vec DV, PetscBool *added)
     land = -PetscMax(d0, 0) / h;
     for (PetscInt k = 0; k < 3; k++) vn_end += n[k] * (v[3 * l + k] + dv[3 * l + k]);
     for (PetscInt k = 0; k < 3; k++) vt_end[k] = v[3 * l + k] + dv[3 * l + k] - vn_end * n[k];
-    speed                      = PetscSqrtReal(vt_end[0] * vt_end[0] + vt_end[1] * vt_end[1] + vt_end[2] * vt_end[2]);
+    speed                       = PetscSqrtReal(vt_end[0] * vt_end[0] + vt_end[1] * vt_end[1] + vt_end[2] * vt_end[2]);
     cloth->contact->removed[l]  = PetscMax(-vn_end, 0); /* the landing speed too: it goes after the step */
     cloth->contact->friction[l] = mu;
     cloth->contact->kind[l]     = speed <= mu * cloth->contact->removed[l] ? CLOTH_CONTACT_STICKING : CLOTH_CONTACT_SLIDING;
-    vn                         = n[0] * v[3 * l] + n[1] * v[3 * l + 1] + n[2] * v[3 * l + 2];
+    vn                          = n[0] * v[3 * l] + n[1] * v[3 * l + 1] + n[2] * v[3 * l + 2];
     for (PetscInt k = 0; k < 3; k++) {
       cloth->contact->normal[3 * l + k] = n[k];
       cloth->contact->dv[3 * l + k]     = cloth->contact->kind[l] == CLOTH_CONTACT_STICKING ? land * n[k] - v[3 * l + k] : (land - vn) * n[k];
@@ -217,10 +225,10 @@ static void FilterBlock(const PetscReal Sp[9], const PetscReal Sq[9], PetscScala
    rank's rows, filtered for the constraints, whose ghosts ClothContactDetect made current */
 PetscErrorCode ClothContactFilter(Cloth cloth, const PetscInt blk_ptr[], const PetscInt slot[], PetscScalar *val, PetscScalar *b, PetscInt rstart)
 {
-  const PetscInt   nl = cloth->nlocal;
+  const PetscInt          nl   = cloth->nlocal;
   const PetscReal        *z    = cloth->contact->dv;
   const ClothContactKind *kind = cloth->contact->kind;
-  PetscReal       *Az, Sp[9], Sq[9];
+  PetscReal              *Az, Sp[9], Sq[9];
 
   PetscFunctionBegin;
   PetscCall(PetscCalloc1(3 * cloth->split->nrows_local, &Az));

@@ -18,16 +18,16 @@ struct _ClothContact {
 };
 typedef struct _ClothContact *ClothContact;
 
-PETSC_INTERN PetscErrorCode ClothContactCreate(ClothContact *);
-PETSC_INTERN PetscErrorCode ClothContactSetFromOptions(PetscOptionItems *, Cloth);
-PETSC_INTERN PetscErrorCode ClothContactSetUp(Cloth);
-PETSC_INTERN PetscErrorCode ClothContactDestroy(ClothContact *);
-PETSC_INTERN PetscErrorCode ClothContactReset(Cloth);
-PETSC_INTERN PetscErrorCode ClothContactDetect(Cloth, Vec, PetscBool *);
-PETSC_INTERN PetscErrorCode ClothContactFilter(Cloth, const PetscInt[], const PetscInt[], PetscScalar *, PetscScalar *, PetscInt);
-PETSC_INTERN void           ClothContactProject(Cloth, PetscInt, PetscReal[3]);
-PETSC_INTERN PetscErrorCode ClothContactEnforce(Cloth, Vec);
-PETSC_INTERN PetscErrorCode ClothContactFriction(Cloth, PetscScalar *);
+PETSC_INTERN PetscErrorCode          ClothContactCreate(ClothContact *);
+PETSC_INTERN PetscErrorCode          ClothContactSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode          ClothContactSetUp(Cloth);
+PETSC_INTERN PetscErrorCode          ClothContactDestroy(ClothContact *);
+PETSC_INTERN PetscErrorCode          ClothContactReset(Cloth);
+PETSC_INTERN PetscErrorCode          ClothContactDetect(Cloth, Vec, PetscBool *);
+PETSC_INTERN PetscErrorCode          ClothContactFilter(Cloth, const PetscInt[], const PetscInt[], PetscScalar *, PetscScalar *, PetscInt);
+PETSC_INTERN void                    ClothContactProject(Cloth, PetscInt, PetscReal[3]);
+PETSC_INTERN PetscErrorCode          ClothContactEnforce(Cloth, Vec);
+PETSC_INTERN PetscErrorCode          ClothContactFriction(Cloth, PetscScalar *);
 PETSC_INTERN const ClothContactKind *ClothContactHeld(Cloth);
 
 #endif

@@ -3,7 +3,7 @@
 #include "collider.h"
 
 typedef struct {
-  PetscReal    lo[3], hi[3];
+  PetscReal            lo[3], hi[3];
   ClothColliderSurface contact;
 } Box;
 
@@ -46,7 +46,7 @@ static void Clearance_Box(ClothEffect e, const PetscReal x[3], PetscReal *d, Pet
 /* a mesh of its 8 corners (corner k has bit 0, 1, 2 of k for x, y, z at hi) and 6 quad faces */
 static PetscErrorCode Shape_Box(ClothEffect e, ClothShape *shape)
 {
-  const Box     *box      = (Box *)e->ctx;
+  const Box     *box       = (Box *)e->ctx;
   const PetscInt faces[24] = {0, 1, 3, 2, 4, 5, 7, 6, 0, 1, 5, 4, 2, 3, 7, 6, 0, 2, 6, 4, 1, 3, 7, 5};
 
   PetscFunctionBegin;
@@ -66,8 +66,8 @@ static PetscErrorCode Shape_Box(ClothEffect e, ClothShape *shape)
 
 PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
 {
-  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
-  Box      *box;
+  MPI_Comm comm = PetscObjectComm((PetscObject)cloth);
+  Box     *box;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&box));
@@ -82,7 +82,11 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_box_max", "The box's highest corner x,y,z (m)", "x,y,z", box->hi, NULL));
   PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "box", &box->contact));
   PetscOptionsEnd();
-  for (PetscInt k = 0; k < 3; k++) PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT, "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k], (double)box->hi[k]);
+  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
+  for (PetscInt k = 0; k < 3; k++)
+    PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT,
+               "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k],
+               (double)box->hi[k]);
   e->ctx       = box;
   e->clearance = Clearance_Box;
   e->friction  = box->contact.friction;

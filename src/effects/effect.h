@@ -28,7 +28,7 @@ struct _ClothEffect {
   PetscErrorCode (*addjacobian)(ClothEffect, Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
   /* a collider: the signed clearance of a point beyond its surface and thickness (negative:
      inside) and the unit outward normal there, the direction to push along (NULL: not a collider) */
-  void      (*clearance)(ClothEffect, const PetscReal[3], PetscReal *, PetscReal[3]);
+  void (*clearance)(ClothEffect, const PetscReal[3], PetscReal *, PetscReal[3]);
   PetscReal friction; /* a collider's Coulomb friction coefficient */
   /* a collider's shape for the output (NULL: not a collider) */
   PetscErrorCode (*shape)(ClothEffect, ClothShape *);

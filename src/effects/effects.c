@@ -23,11 +23,11 @@ PetscErrorCode ClothEffectsRegisteredName(PetscInt k, const char **name)
 
 PetscErrorCode ClothEffectsCreate(Cloth cloth)
 {
-  char      *names[16];
-  PetscInt   n = 16;
-  PetscBool  set;
-  ClothEffect *tail = &cloth->effects;
-  char       list[256] = "";
+  char        *names[16];
+  PetscInt     n = 16;
+  PetscBool    set;
+  ClothEffect *tail      = &cloth->effects;
+  char         list[256] = "";
 
   PetscFunctionBegin;
   for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(registry); k++) {
@@ -38,6 +38,7 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Effects", "Cloth");
   PetscCall(ClothOptionsStringArray(PetscOptionsObject, "-hc_effects", "Effects the scene calls for, comma separated, or none", names, &n, &set));
   PetscOptionsEnd();
+  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
   if (!set) {
     PetscCall(PetscStrallocpy("gravity", &names[0]));
     n = 1;
@@ -48,12 +49,14 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
 
     PetscCall(PetscStrcmp(names[i], "none", &none));
     for (k = 0; !none && k < PETSC_STATIC_ARRAY_LENGTH(registry) && !match; k++) PetscCall(PetscStrcmp(names[i], registry[k].name, &match));
-    PetscCheck(none || match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: unknown effect '%s'; known effects: %s, or none", names[i], list);
+    PetscCheck(none || match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: unknown effect '%s'; known effects: %s, or none",
+               names[i], list);
     if (match) {
       ClothEffect e;
       char        event[80];
 
-      for (ClothEffect o = cloth->effects; o; o = o->next) PetscCheck(strcmp(o->name, names[i]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: effect '%s' is named twice", names[i]);
+      for (ClothEffect o = cloth->effects; o; o = o->next)
+        PetscCheck(strcmp(o->name, names[i]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: effect '%s' is named twice", names[i]);
       PetscCall(PetscNew(&e));
       PetscCall(PetscStrncpy(e->name, names[i], sizeof(e->name)));
       PetscCall(PetscSNPrintf(event, sizeof(event), "ClothEffect_%s", names[i]));
@@ -223,7 +226,9 @@ PetscErrorCode ClothEffectsTestJacobian(Cloth cloth)
   local[0] = err;
   local[1] = scale;
   PetscCall(MPIU_Allreduce(local, global, 2, MPIU_REAL, MPIU_MAX, PetscObjectComm((PetscObject)cloth)));
-  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Effects' Jacobian test: velocity blocks against finite differences, largest error %g relative to the largest entry %g: %g\n", (double)global[0], (double)global[1], (double)(global[1] > 0 ? global[0] / global[1] : global[0])));
+  PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth),
+                        "Effects' Jacobian test: velocity blocks against finite differences, largest error %g relative to the largest entry %g: %g\n",
+                        (double)global[0], (double)global[1], (double)(global[1] > 0 ? global[0] / global[1] : global[0])));
   PetscFunctionReturn(0);
 }
 

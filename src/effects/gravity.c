@@ -26,14 +26,16 @@ static PetscErrorCode Energy_Gravity(ClothEffect e, Cloth cloth, const PetscReal
 
 PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
 {
-  Gravity  *grav;
+  Gravity *grav;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&grav));
   grav->g[2] = -9.81;
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Gravity effect", "Cloth");
-  PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "gx,gy,gz", grav->g, NULL));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "gx,gy,gz",
+                             grav->g, NULL));
   PetscOptionsEnd();
+  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
   e->ctx       = grav;
   e->addforces = AddForces_Gravity;
   e->energy    = Energy_Gravity;

@@ -2,7 +2,7 @@
 #include "collider.h"
 
 typedef struct {
-  PetscReal    point[3], n[3];
+  PetscReal            point[3], n[3];
   ClothColliderSurface contact;
 } Plane;
 
@@ -44,9 +44,11 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   plane->n[2]     = 1;
   PetscOptionsBegin(comm, NULL, "Plane collider", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_point", "A point of the plane x,y,z (m)", "x,y,z", plane->point, NULL));
-  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_normal", "The plane's normal nx,ny,nz, towards the side particles stay on", "nx,ny,nz", plane->n, NULL));
+  PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_normal", "The plane's normal nx,ny,nz, towards the side particles stay on", "nx,ny,nz",
+                             plane->n, NULL));
   PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "plane", &plane->contact));
   PetscOptionsEnd();
+  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
   len = PetscSqrtReal(plane->n[0] * plane->n[0] + plane->n[1] * plane->n[1] + plane->n[2] * plane->n[2]);
   PetscCheck(len > 0 && !PetscIsInfOrNanReal(len), comm, PETSC_ERR_USER_INPUT, "-hc_plane_normal must be a finite, non-zero vector");
   for (PetscInt k = 0; k < 3; k++) plane->n[k] /= len;

@@ -2,7 +2,7 @@
 #include "collider.h"
 
 typedef struct {
-  PetscReal    center[3], radius;
+  PetscReal            center[3], radius;
   ClothColliderSurface contact;
 } Sphere;
 
@@ -35,8 +35,8 @@ static PetscErrorCode Shape_Sphere(ClothEffect e, ClothShape *shape)
 
 PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
 {
-  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
-  Sphere   *sphere;
+  MPI_Comm comm = PetscObjectComm((PetscObject)cloth);
+  Sphere  *sphere;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&sphere));
@@ -49,6 +49,7 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_sphere_radius", "Radius of the sphere (m)", CLOTH_POSITIVE, &sphere->radius, NULL));
   PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "sphere", &sphere->contact));
   PetscOptionsEnd();
+  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
   e->ctx       = sphere;
   e->clearance = Clearance_Sphere;
   e->friction  = sphere->contact.friction;

@@ -22,7 +22,8 @@ static void WindAt(const Wind *wind, PetscReal t, PetscReal w[3])
 
 /* Triangle tri of local face f: its corners, area A, unit normal n and the normal component un of
    the relative air velocity. False when it has no owned corner or no area. */
-static PetscBool TriangleAt(Cloth cloth, const PetscReal *x, const PetscReal *v, const PetscReal w[3], PetscInt f, PetscInt tri, PetscInt corner[3], PetscReal *A, PetscReal n[3], PetscReal *un)
+static PetscBool TriangleAt(Cloth cloth, const PetscReal *x, const PetscReal *v, const PetscReal w[3], PetscInt f, PetscInt tri, PetscInt corner[3],
+                            PetscReal *A, PetscReal n[3], PetscReal *un)
 {
   const PetscInt *face = &cloth->layout.lfaces[cloth->layout.face_size * f];
   PetscReal       e1[3], e2[3], N[3];
@@ -91,8 +92,8 @@ static PetscErrorCode AddJacobian_Wind(ClothEffect e, Cloth cloth, const PetscRe
 
 PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
 {
-  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
-  Wind     *wind;
+  MPI_Comm comm = PetscObjectComm((PetscObject)cloth);
+  Wind    *wind;
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&wind));
@@ -101,11 +102,15 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
   wind->c     = 0.5;
   PetscOptionsBegin(comm, NULL, "Wind effect", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_wind_velocity", "Mean wind velocity wx,wy,wz (m/s)", "wx,wy,wz", wind->w0, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_coefficient", "Aerodynamic coefficient c (kg/(m^2 s)): F = c A (n.u) n per triangle", CLOTH_NONNEGATIVE, &wind->c, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_gust_amplitude", "Gusts: w(t) = w0 (1 + a sin(2 pi f t)), the relative amplitude a", CLOTH_ANY, &wind->gust_amplitude, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_gust_frequency", "Gusts: their frequency f (Hz)", CLOTH_NONNEGATIVE, &wind->gust_frequency, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_coefficient", "Aerodynamic coefficient c (kg/(m^2 s)): F = c A (n.u) n per triangle",
+                             CLOTH_NONNEGATIVE, &wind->c, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_gust_amplitude", "Gusts: w(t) = w0 (1 + a sin(2 pi f t)), the relative amplitude a", CLOTH_ANY,
+                             &wind->gust_amplitude, NULL));
+  PetscCall(
+    ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_gust_frequency", "Gusts: their frequency f (Hz)", CLOTH_NONNEGATIVE, &wind->gust_frequency, NULL));
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_wind_implicit", "Put the wind's velocity Jacobian into the implicit rows", &wind->implicit, NULL));
   PetscOptionsEnd();
+  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
   e->ctx         = wind;
   e->addforces   = AddForces_Wind;
   e->addjacobian = wind->implicit ? AddJacobian_Wind : NULL;

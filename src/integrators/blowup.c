@@ -21,7 +21,9 @@ PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **blowup)
 PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
   PetscFunctionBegin;
-  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_blowup_factor", "Stop when the kinetic energy exceeds this many times the cloth's energy scale (docs/options.md)", CLOTH_POSITIVE, &cloth->blowup->factor, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_blowup_factor",
+                             "Stop when the kinetic energy exceeds this many times the cloth's energy scale (docs/options.md)", CLOTH_POSITIVE,
+                             &cloth->blowup->factor, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -51,10 +53,11 @@ PetscErrorCode ClothBlowupSetUp(Cloth cloth)
   PetscCall(MPIU_Allreduce(&local[0], &mass, 1, MPIU_REAL, MPIU_SUM, comm));
   PetscCall(MPIU_Allreduce(&local[1], lo, 3, MPIU_REAL, MPIU_MIN, comm));
   PetscCall(MPIU_Allreduce(&local[4], hi, 3, MPIU_REAL, MPIU_MAX, comm));
-  L                   = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
+  L                           = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
   cloth->blowup->energy_scale = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
   /* in the pins' frame the cloth starts at -u, so in ours it can move at up to about 2u */
-  if (cloth->layout.npinned_global) cloth->blowup->energy_scale += 2 * mass * (PetscSqr(cloth->pins.velocity[0]) + PetscSqr(cloth->pins.velocity[1]) + PetscSqr(cloth->pins.velocity[2]));
+  if (cloth->layout.npinned_global)
+    cloth->blowup->energy_scale += 2 * mass * (PetscSqr(cloth->pins.velocity[0]) + PetscSqr(cloth->pins.velocity[1]) + PetscSqr(cloth->pins.velocity[2]));
   PetscFunctionReturn(0);
 }
 
@@ -72,7 +75,8 @@ static PetscErrorCode WorstParticle(Cloth cloth, PetscReal worst[5])
   for (PetscInt l = 0; l < nl; l++) {
     if (cloth->pinned[l]) continue;
     for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) {
-      const PetscReal k = kmax[CLOTH_NUM_FAMILIES * l + f], kd = kdmax[CLOTH_NUM_FAMILIES * l + f], kappa = (cloth->dt / cloth->mass[l]) * (k * cloth->dt + 2 * kd);
+      const PetscReal k = kmax[CLOTH_NUM_FAMILIES * l + f], kd = kdmax[CLOTH_NUM_FAMILIES * l + f],
+                      kappa = (cloth->dt / cloth->mass[l]) * (k * cloth->dt + 2 * kd);
 
       if (kappa > mine[0]) {
         mine[0] = kappa;
@@ -106,15 +110,25 @@ PetscErrorCode ClothBlowupCheck(Cloth cloth)
   PetscFunctionBegin;
   if (finite && s->kinetic_energy <= bound) PetscFunctionReturn(0);
   PetscCall(WorstParticle(cloth, worst));
-  if (finite) PetscCall(PetscSNPrintf(what, sizeof(what), "the kinetic energy %g J is above the bound %g J (-hc_blowup_factor %g)", (double)s->kinetic_energy, (double)bound, (double)cloth->blowup->factor));
+  if (finite)
+    PetscCall(PetscSNPrintf(what, sizeof(what), "the kinetic energy %g J is above the bound %g J (-hc_blowup_factor %g)", (double)s->kinetic_energy,
+                            (double)bound, (double)cloth->blowup->factor));
   else PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite"));
   if (!ClothHasSystem(cloth) && worst[0] > cloth->split->threshold) {
     /* the step at which that particle's kappa = (h/m)(k h + 2 kd) meets the threshold */
-    const PetscReal k = worst[2], kd = worst[3], m = worst[4], hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * cloth->split->threshold * m)) / (2 * k) : cloth->split->threshold * m / (2 * kd);
+    const PetscReal k = worst[2], kd = worst[3], m = worst[4],
+                    hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * cloth->split->threshold * m)) / (2 * k)
+                                 : cloth->split->threshold * m / (2 * kd);
 
-    PetscCall(PetscSNPrintf(cause, sizeof(cause), "kappa = %.3g at particle %d with %s integration (its k = %g, kd = %g, m = %g); lower -hc_dt below %.3g, where kappa = %g, or use -hc_integrator hybrid", (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name, (double)k, (double)kd, (double)m, (double)hmax, (double)cloth->split->threshold));
+    PetscCall(
+      PetscSNPrintf(cause, sizeof(cause),
+                    "kappa = %.3g at particle %d with %s integration (its k = %g, kd = %g, m = %g); lower -hc_dt below %.3g, where kappa = %g, or use -hc_integrator hybrid",
+                    (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name, (double)k, (double)kd, (double)m, (double)hmax,
+                    (double)cloth->split->threshold));
   } else {
-    PetscCall(PetscSNPrintf(cause, sizeof(cause), "the largest kappa is %.3g, at particle %d; with %s integration the linearised step is the likely cause: lower -hc_dt", (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name));
+    PetscCall(PetscSNPrintf(cause, sizeof(cause),
+                            "the largest kappa is %.3g, at particle %d; with %s integration the linearised step is the likely cause: lower -hc_dt",
+                            (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name));
   }
   SETERRQ(PetscObjectComm((PetscObject)cloth), PETSC_ERR_FP, "Step %" PetscInt_FMT " (t = %g): %s. %s", cloth->step, (double)cloth->time, what, cause);
 }

@@ -35,7 +35,8 @@ static PetscErrorCode ComputeForces(Cloth cloth, Vec X, Vec V, Vec F, PetscBool 
 
     if (cloth->layout.reverse_forces && a >= nl) continue; /* the other rank computes it */
     if (implicit_only && !cloth->split->implicit[s]) continue;
-    ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, NULL, NULL);
+    ClothSpringEval(&x[3 * a], &x[3 * b], &v[3 * a], &v[3 * b], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, NULL,
+                    NULL);
     if (a < nt)
       for (PetscInt c = 0; c < 3; c++) f[3 * a + c] += fa[c];
     if (b < nt)

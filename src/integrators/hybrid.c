@@ -19,7 +19,7 @@
 static PetscErrorCode Split_Hybrid(Cloth cloth)
 {
   const PetscInt  nl = cloth->nlocal, nt = nl + cloth->nghost;
-  const PetscReal h  = cloth->dt;
+  const PetscReal h = cloth->dt;
   PetscReal      *kmax, *kdmax, *bits, *ghostbits;
 
   PetscFunctionBegin;

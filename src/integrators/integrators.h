@@ -22,11 +22,11 @@ PETSC_INTERN PetscErrorCode ClothDestroy_Euler(Cloth);
 
 /* -hc_newton_its: Newton iterations on backward Euler (newton.c) */
 typedef struct {
-  PetscInt  iterations, ksp_iterations; /* linearisations (1: the paper's alone), their KSP iterations */
-  PetscInt  fallbacks;                  /* of their solves */
-  PetscReal residual;                   /* |R| / (|h f| + |M v|) after them, 0 when not measured */
-  KSPConvergedReason reason;            /* of their last solve */
-  PetscReal ksp_residual;               /* of their last solve */
+  PetscInt           iterations, ksp_iterations; /* linearisations (1: the paper's alone), their KSP iterations */
+  PetscInt           fallbacks;                  /* of their solves */
+  PetscReal          residual;                   /* |R| / (|h f| + |M v|) after them, 0 when not measured */
+  KSPConvergedReason reason;                     /* of their last solve */
+  PetscReal          ksp_residual;               /* of their last solve */
 } ClothNewtonReport;
 PETSC_INTERN PetscErrorCode ClothNewtonCreate(struct _ClothNewton **);
 PETSC_INTERN PetscErrorCode ClothNewtonSetFromOptions(PetscOptionItems *, Cloth);

@@ -49,8 +49,13 @@ PetscErrorCode ClothNewtonSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   struct _ClothNewton *newton = cloth->newton;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_newton_its", "Linearisations of each implicit step: 1 is the paper's semi-implicit step; more are Newton iterations on backward Euler (docs/stability.md)", 1, &newton->max_its, NULL));
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_newton_rtol", "Newton iterations stop when the backward Euler residual is below this fraction of |h f| + |M v|", CLOTH_NONNEGATIVE, &newton->rtol, NULL));
+  PetscCall(
+    ClothOptionsInt(PetscOptionsObject, comm, "-hc_newton_its",
+                    "Linearisations of each implicit step: 1 is the paper's semi-implicit step; more are Newton iterations on backward Euler (docs/stability.md)",
+                    1, &newton->max_its, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_newton_rtol",
+                             "Newton iterations stop when the backward Euler residual is below this fraction of |h f| + |M v|", CLOTH_NONNEGATIVE,
+                             &newton->rtol, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -60,7 +65,8 @@ PetscErrorCode ClothNewtonView(Cloth cloth, char text[], size_t len)
   struct _ClothNewton *newton = cloth->newton;
 
   PetscFunctionBegin;
-  if (newton->max_its > 1) PetscCall(PetscSNPrintf(text, len, "Newton iterations on backward Euler, at most %" PetscInt_FMT ", rtol %g", newton->max_its, (double)newton->rtol));
+  if (newton->max_its > 1)
+    PetscCall(PetscSNPrintf(text, len, "Newton iterations on backward Euler, at most %" PetscInt_FMT ", rtol %g", newton->max_its, (double)newton->rtol));
   else PetscCall(PetscStrncpy(text, "one linearisation (the paper's)", len));
   PetscFunctionReturn(0);
 }
@@ -84,8 +90,8 @@ static PetscErrorCode Residual(Cloth cloth, Vec DV, PetscReal *rnorm)
 {
   struct _ClothNewton *newton = cloth->newton;
   const PetscReal      h      = cloth->dt;
-  const PetscScalar *dv, *fk;
-  PetscReal          local = 0;
+  const PetscScalar   *dv, *fk;
+  PetscReal            local = 0;
 
   PetscFunctionBegin;
   PetscCall(VecWAXPY(newton->Vs, 1.0, DV, cloth->V));
@@ -158,7 +164,7 @@ PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report
   PetscCall(Reference(cloth, &ref));
   PetscCall(Residual(cloth, DV, &rnorm));
   while (its < newton->max_its && rnorm > newton->rtol * ref) {
-    PetscReal alpha = 1;
+    PetscReal alpha    = 1;
     PetscBool accepted = PETSC_FALSE;
 
     /* the next iterate: the system linearised at this one's end state (Xs, Vs, forces in newton_fk) */

@@ -28,12 +28,12 @@ PetscErrorCode ClothRegisterAllReset(void)
 }
 
 /*@C
-  ClothRegister - adds an integrator: `create` sets cloth->ops (and cloth->data) for it
+  ClothRegister - adds an integrator: `create` sets cloth->ops (and cloth->data) for it; from the
+  next ClothSetType or -hc_integrator on, it can be chosen by name
 @*/
 PetscErrorCode ClothRegister(const char name[], PetscErrorCode (*create)(Cloth))
 {
   PetscFunctionBegin;
-  PetscCall(ClothInitializePackage());
   PetscCall(PetscFunctionListAdd(&ClothList, name, create));
   PetscFunctionReturn(0);
 }

@@ -10,7 +10,7 @@ typedef struct {
 
 static PetscErrorCode Step_RK4(Cloth cloth, ClothStepReport *report)
 {
-  ClothRK4       *rk  = (ClothRK4 *)cloth->data;
+  ClothRK4       *rk = (ClothRK4 *)cloth->data;
   const PetscReal h = cloth->dt, t = cloth->time, c[4] = {0, 0.5, 0.5, 1}, w[4] = {1.0 / 6, 2.0 / 6, 2.0 / 6, 1.0 / 6};
 
   PetscFunctionBegin;

@@ -57,7 +57,8 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
     if (!failed) failed = rename(tmp, path) != 0 ? 2 : 0;
   }
   PetscCallMPI(MPI_Bcast(&failed, 1, MPI_INT, 0, comm));
-  PetscCheck(!failed, comm, PETSC_ERR_FILE_WRITE, "-hc_checkpoint %s: cannot %s %s (disk full?); the previous checkpoint is untouched", path, failed == 2 ? "rename to it from" : "sync", tmp);
+  PetscCheck(!failed, comm, PETSC_ERR_FILE_WRITE, "-hc_checkpoint %s: cannot %s %s (disk full?); the previous checkpoint is untouched", path,
+             failed == 2 ? "rename to it from" : "sync", tmp);
   PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -68,7 +69,9 @@ static PetscErrorCode CheckCount(Cloth cloth, hid_t file, const char *name, Pets
 
   PetscFunctionBegin;
   PetscCall(ClothH5ReadAttribute(cloth, cloth->run.restart, file, name, H5T_NATIVE_PETSCINT, &theirs));
-  PetscCheck(theirs == mine, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_restart %s was written for another cloth: %s %" PetscInt_FMT ", this run has %" PetscInt_FMT " (give the options of the run that wrote it)", cloth->run.restart, name, theirs, mine);
+  PetscCheck(theirs == mine, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+             "-hc_restart %s was written for another cloth: %s %" PetscInt_FMT ", this run has %" PetscInt_FMT " (give the options of the run that wrote it)",
+             cloth->run.restart, name, theirs, mine);
   PetscFunctionReturn(0);
 }
 
@@ -90,7 +93,9 @@ PetscErrorCode ClothRestartRead(Cloth cloth)
   PetscCall(ClothH5ReadStringAttribute(cloth, file, "format", format, sizeof(format)));
   if (strcmp(format, CHECKPOINT_FORMAT)) {
     H5Fclose(file);
-    SETERRQ(comm, PETSC_ERR_USER_INPUT, "-hc_restart %s is not a hycloth checkpoint (its format is '%s'; an output file is not one: write checkpoints with -hc_checkpoint FILE)", path, format);
+    SETERRQ(comm, PETSC_ERR_USER_INPUT,
+            "-hc_restart %s is not a hycloth checkpoint (its format is '%s'; an output file is not one: write checkpoints with -hc_checkpoint FILE)", path,
+            format);
   }
   PetscCall(CheckCount(cloth, file, "particles", cloth->layout.np_global));
   PetscCall(CheckCount(cloth, file, "springs_structural", cloth->layout.counts[CLOTH_STRUCTURAL]));
@@ -100,7 +105,9 @@ PetscErrorCode ClothRestartRead(Cloth cloth)
   /* time is step dt: another step would break the run's clock and its effects' (gusts) */
   PetscCheck(dt == cloth->dt, comm, PETSC_ERR_USER_INPUT, "-hc_restart %s was written with -hc_dt %g; this run has -hc_dt %g", path, dt, (double)cloth->dt);
   PetscCall(ClothH5ReadAttribute(cloth, path, file, "step", H5T_NATIVE_PETSCINT, &step));
-  PetscCheck(step >= 0 && step < cloth->steps, comm, PETSC_ERR_USER_INPUT, "-hc_restart %s is at step %" PetscInt_FMT ", not before -hc_steps %" PetscInt_FMT ": nothing to run (raise -hc_steps to go on)", path, step, cloth->steps);
+  PetscCheck(step >= 0 && step < cloth->steps, comm, PETSC_ERR_USER_INPUT,
+             "-hc_restart %s is at step %" PetscInt_FMT ", not before -hc_steps %" PetscInt_FMT ": nothing to run (raise -hc_steps to go on)", path, step,
+             cloth->steps);
   PetscCall(ClothH5ReadAttribute(cloth, path, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "position", cloth->X));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "velocity", cloth->V));
@@ -120,9 +127,9 @@ PetscErrorCode ClothRestartRead(Cloth cloth)
     PetscCall(MPIU_Allreduce(&finite, &all, 1, MPIU_BOOL, MPI_LAND, comm));
     PetscCheck(all, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_restart %s holds a state that is not finite: it is damaged", path);
   }
-  cloth->step         = step;
-  cloth->run.restart_step = step;
-  cloth->time         = step * cloth->dt; /* as ClothStep computes it */
+  cloth->step                 = step;
+  cloth->run.restart_step     = step;
+  cloth->time                 = step * cloth->dt; /* as ClothStep computes it */
   cloth->blowup->energy_scale = scale;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothGhostUpdate(cloth, cloth->V));

@@ -68,9 +68,11 @@ PetscErrorCode ClothH5ReadAttribute(Cloth cloth, const char path[], hid_t obj, c
   hid_t attr;
 
   PetscFunctionBegin;
-  PetscCheck(H5Aexists(obj, name) > 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_UNEXPECTED, "File %s has no attribute '%s': it was not written by this version of hycloth, or is damaged", path, name);
+  PetscCheck(H5Aexists(obj, name) > 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_UNEXPECTED,
+             "File %s has no attribute '%s': it was not written by this version of hycloth, or is damaged", path, name);
   attr = H5Aopen(obj, name, H5P_DEFAULT);
-  PetscCheck(attr >= 0 && H5Aread(attr, type, value) >= 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_READ, "File %s: cannot read the attribute '%s'", path, name);
+  PetscCheck(attr >= 0 && H5Aread(attr, type, value) >= 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_READ, "File %s: cannot read the attribute '%s'",
+             path, name);
   H5Aclose(attr);
   PetscFunctionReturn(0);
 }
@@ -147,7 +149,8 @@ PetscErrorCode ClothH5ReadNatural(Cloth cloth, const char path[], hid_t group, c
   fspace = H5Dget_space(dset);
   PetscCheck(H5Sget_simple_extent_ndims(fspace) == 2, comm, PETSC_ERR_FILE_UNEXPECTED, "File %s: dataset '%s' is not 2-dimensional", path, name);
   H5Sget_simple_extent_dims(fspace, dims, NULL);
-  PetscCheck(dims[0] == (hsize_t)cloth->layout.np_global && dims[1] == 3, comm, PETSC_ERR_FILE_UNEXPECTED, "File %s: dataset '%s' is %d x %d, this cloth needs %d x 3", path, name, (int)dims[0], (int)dims[1], (int)cloth->layout.np_global);
+  PetscCheck(dims[0] == (hsize_t)cloth->layout.np_global && dims[1] == 3, comm, PETSC_ERR_FILE_UNEXPECTED,
+             "File %s: dataset '%s' is %d x %d, this cloth needs %d x 3", path, name, (int)dims[0], (int)dims[1], (int)cloth->layout.np_global);
   PetscCall(VecGetOwnershipRange(cloth->layout.natural, &lo, &hi));
   start[0] = lo / 3;
   start[1] = 0;

@@ -7,9 +7,9 @@
 #include <hdf5.h>
 
 #if defined(PETSC_USE_64BIT_INDICES)
-  #define H5T_NATIVE_PETSCINT H5T_NATIVE_LLONG
+#define H5T_NATIVE_PETSCINT H5T_NATIVE_LLONG
 #else
-  #define H5T_NATIVE_PETSCINT H5T_NATIVE_INT
+#define H5T_NATIVE_PETSCINT H5T_NATIVE_INT
 #endif
 
 /* An HDF5 call that returned < 0, checked on every rank together: a write can fail on one rank

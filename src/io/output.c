@@ -27,13 +27,13 @@ typedef struct {
 } StatsRow;
 
 struct _ClothOutput {
-  hid_t     file, stats, stats_type;
-  char      h5[PETSC_MAX_PATH_LEN], xmf[PETSC_MAX_PATH_LEN];
-  PetscInt  nframes, maxframes, *frame_step;
+  hid_t      file, stats, stats_type;
+  char       h5[PETSC_MAX_PATH_LEN], xmf[PETSC_MAX_PATH_LEN];
+  PetscInt   nframes, maxframes, *frame_step;
   PetscReal *frame_time;
-  StatsRow *rows; /* written at the next output step */
-  PetscInt  nrows, maxrows;
-  hsize_t   stats_written;
+  StatsRow  *rows; /* written at the next output step */
+  PetscInt   nrows, maxrows;
+  hsize_t    stats_written;
 };
 
 #define OUTCHECK(call, what) ClothH5Check(cloth, call, cloth->out->h5, what)
@@ -78,7 +78,8 @@ static PetscErrorCode WriteMesh(Cloth cloth)
   PetscCall(WriteRootDataset(cloth, group, "mass", H5T_NATIVE_DOUBLE, cloth->layout.np_global, 1, rank ? NULL : mesh->mass));
   PetscCall(WriteRootDataset(cloth, group, "springs", H5T_NATIVE_PETSCINT, ns, 2, rank ? NULL : mesh->ends));
   PetscCall(WriteRootDataset(cloth, group, "spring_family", H5T_NATIVE_PETSCINT, ns, 1, family));
-  PetscCall(WriteRootDataset(cloth, group, cloth->layout.face_size == 4 ? "quads" : "triangles", H5T_NATIVE_PETSCINT, cloth->layout.nfaces_global, cloth->layout.face_size, rank ? NULL : mesh->faces));
+  PetscCall(WriteRootDataset(cloth, group, cloth->layout.face_size == 4 ? "quads" : "triangles", H5T_NATIVE_PETSCINT, cloth->layout.nfaces_global,
+                             cloth->layout.face_size, rank ? NULL : mesh->faces));
   PetscCall(WriteRootDataset(cloth, group, "pinned", H5T_NATIVE_PETSCINT, cloth->layout.npinned_global, 1, pinned));
   PetscCall(WriteRootDataset(cloth, group, "region", H5T_NATIVE_PETSCINT, cloth->layout.np_global, 1, rank ? NULL : mesh->region));
   {
@@ -93,7 +94,7 @@ static PetscErrorCode WriteMesh(Cloth cloth)
 /* /colliders/<name>: the collider's type and shape, for pictures (docs/output.md) */
 static PetscErrorCode WriteShape(Cloth cloth, const char *name, const void *s, void *ctx)
 {
-  const ClothShape *shape = (const ClothShape *)s;
+  const ClothShape *shape     = (const ClothShape *)s;
   hid_t             colliders = *(hid_t *)ctx, group;
 
   PetscFunctionBegin;
@@ -102,7 +103,7 @@ static PetscErrorCode WriteShape(Cloth cloth, const char *name, const void *s, v
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, group, "type", shape->type));
   for (PetscInt i = 0; i < shape->n; i++) {
     const hsize_t cols = shape->cols[i] > 1 ? (hsize_t)shape->cols[i] : 1, dims[2] = {(hsize_t)shape->lens[i] / cols, cols};
-    hid_t         space = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), attr = H5Acreate2(group, shape->names[i], H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
+    hid_t space = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), attr = H5Acreate2(group, shape->names[i], H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
 
     OUTCHECK(attr, "create a collider attribute");
     OUTCHECK(H5Awrite(attr, H5T_NATIVE_DOUBLE, shape->values[i]), "write a collider attribute");
@@ -162,12 +163,18 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   fapl      = ClothH5FileAccess(cloth);
   out->file = H5Fopen(out->h5, H5F_ACC_RDWR, fapl);
   H5Pclose(fapl);
-  PetscCheck(out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s exists but cannot be opened to go on with the restarted run (not HDF5, or not writable?): give -hc_output another name", out->h5);
+  PetscCheck(out->file >= 0, comm, PETSC_ERR_FILE_OPEN,
+             "-hc_output %s exists but cannot be opened to go on with the restarted run (not HDF5, or not writable?): give -hc_output another name", out->h5);
   PetscCall(ClothH5ReadStringAttribute(cloth, out->file, "format", format, sizeof(format)));
-  PetscCheck(!strcmp(format, OUTPUT_FORMAT), comm, PETSC_ERR_USER_INPUT, "-hc_output %s exists and is not hycloth output: give -hc_output another name to keep it", out->h5);
+  PetscCheck(!strcmp(format, OUTPUT_FORMAT), comm, PETSC_ERR_USER_INPUT,
+             "-hc_output %s exists and is not hycloth output: give -hc_output another name to keep it", out->h5);
   PetscCall(ClothH5ReadAttribute(cloth, out->h5, out->file, "particles", H5T_NATIVE_PETSCINT, &particles));
   PetscCall(PetscSNPrintf(name, sizeof(name), "steps/%06d", (int)ckpt));
-  PetscCheck(particles == cloth->layout.np_global && H5Lexists(out->file, "steps", H5P_DEFAULT) > 0 && H5Lexists(out->file, name, H5P_DEFAULT) > 0, comm, PETSC_ERR_USER_INPUT, "-hc_output %s does not hold step %" PetscInt_FMT ", where -hc_restart %s resumes: it is another run's output; give -hc_output another name to keep it", out->h5, ckpt, cloth->run.restart);
+  PetscCheck(particles == cloth->layout.np_global && H5Lexists(out->file, "steps", H5P_DEFAULT) > 0 && H5Lexists(out->file, name, H5P_DEFAULT) > 0, comm,
+             PETSC_ERR_USER_INPUT,
+             "-hc_output %s does not hold step %" PetscInt_FMT
+             ", where -hc_restart %s resumes: it is another run's output; give -hc_output another name to keep it",
+             out->h5, ckpt, cloth->run.restart);
   if (H5Aexists(out->file, "first_step") > 0) PetscCall(ClothH5ReadAttribute(cloth, out->h5, out->file, "first_step", H5T_NATIVE_PETSCINT, &first));
 
   /* /stats: rows of steps first+1, first+2, ...; those up to the checkpoint stay */
@@ -185,7 +192,8 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   while (keep < nstats && rowstep[keep] <= ckpt) keep++;
   last = keep ? rowstep[keep - 1] : (int)first;
   PetscCall(PetscFree(rowstep));
-  PetscCheck(last == ckpt, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, last, ckpt);
+  PetscCheck(last == ckpt, comm, PETSC_ERR_FILE_UNEXPECTED,
+             "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, last, ckpt);
   OUTCHECK(H5Dset_extent(out->stats, &keep), "shorten /stats");
   out->stats_written = keep;
 
@@ -265,7 +273,8 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   fapl             = ClothH5FileAccess(cloth);
   cloth->out->file = H5Fcreate(cloth->out->h5, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
   H5Pclose(fapl);
-  PetscCheck(cloth->out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s: cannot create the file (does its directory exist, is it writable?)", cloth->out->h5);
+  PetscCheck(cloth->out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s: cannot create the file (does its directory exist, is it writable?)",
+             cloth->out->h5);
 
   PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "complete", H5T_NATIVE_INT, &zero));
@@ -314,8 +323,8 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
 
   /* /stats: an extendible table of compound rows */
   cloth->out->stats_type = StatsType();
-  space = H5Screate_simple(1, &dims, &maxdims);
-  dcpl  = H5Pcreate(H5P_DATASET_CREATE);
+  space                  = H5Screate_simple(1, &dims, &maxdims);
+  dcpl                   = H5Pcreate(H5P_DATASET_CREATE);
   H5Pset_chunk(dcpl, 1, &chunk);
   cloth->out->stats = H5Dcreate2(cloth->out->file, "stats", cloth->out->stats_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
   OUTCHECK(cloth->out->stats, "create /stats");
@@ -339,29 +348,29 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
     out->maxrows = PetscMax(64, 2 * out->maxrows);
     PetscCall(PetscRealloc(out->maxrows * sizeof(StatsRow), &out->rows));
   }
-  row                     = &out->rows[out->nrows++];
-  row->step               = (int)s->step;
-  row->time               = s->time;
-  row->kinetic_energy     = s->kinetic_energy;
-  row->potential_energy   = s->potential_energy;
-  row->implicit_particles = (int)s->implicit_particles;
-  row->subregions         = (int)s->subregions;
+  row                      = &out->rows[out->nrows++];
+  row->step                = (int)s->step;
+  row->time                = s->time;
+  row->kinetic_energy      = s->kinetic_energy;
+  row->potential_energy    = s->potential_energy;
+  row->implicit_particles  = (int)s->implicit_particles;
+  row->subregions          = (int)s->subregions;
   row->largest_subregion   = (int)s->largest_subregion;
   row->crossing_subregions = (int)s->crossing_subregions;
-  row->ksp_iterations     = (int)s->ksp_iterations;
-  row->ksp_residual       = s->ksp_residual;
-  row->ksp_reason         = (int)s->ksp_reason;
-  row->newton_iterations  = (int)s->newton_iterations;
-  row->newton_residual    = s->newton_residual;
-  row->contacts           = (int)s->contacts;
-  row->ksp_fallbacks      = (int)s->ksp_fallbacks;
-  row->wall_seconds       = s->wall_seconds;
+  row->ksp_iterations      = (int)s->ksp_iterations;
+  row->ksp_residual        = s->ksp_residual;
+  row->ksp_reason          = (int)s->ksp_reason;
+  row->newton_iterations   = (int)s->newton_iterations;
+  row->newton_residual     = s->newton_residual;
+  row->contacts            = (int)s->contacts;
+  row->ksp_fallbacks       = (int)s->ksp_fallbacks;
+  row->wall_seconds        = s->wall_seconds;
   PetscFunctionReturn(0);
 }
 
 static PetscErrorCode FlushStats(Cloth cloth)
 {
-  struct _ClothOutput *out = cloth->out;
+  struct _ClothOutput *out   = cloth->out;
   hsize_t              start = out->stats_written, count = out->nrows, total = start + count;
   hid_t                fspace, mspace;
   herr_t               err = 0;
@@ -375,7 +384,7 @@ static PetscErrorCode FlushStats(Cloth cloth)
     fspace = H5Dget_space(out->stats);
     H5Sselect_hyperslab(fspace, H5S_SELECT_SET, &start, NULL, &count, NULL);
     mspace = H5Screate_simple(1, &count, NULL);
-    err = H5Dwrite(out->stats, out->stats_type, mspace, fspace, H5P_DEFAULT, out->rows);
+    err    = H5Dwrite(out->stats, out->stats_type, mspace, fspace, H5P_DEFAULT, out->rows);
     H5Sclose(mspace);
     H5Sclose(fspace);
   }
@@ -395,7 +404,7 @@ static PetscErrorCode WriteParticleFields(Cloth cloth, hid_t group)
   const PetscScalar *a;
   PetscMPIInt        rank;
   PetscInt           lo, hi;
-  hsize_t            dims = (hsize_t)cloth->layout.np_global, start, count;
+  hsize_t            dims     = (hsize_t)cloth->layout.np_global, start, count;
   const char        *names[3] = {"rank", "implicit", "kappa"};
 
   PetscFunctionBegin;
@@ -416,7 +425,7 @@ static PetscErrorCode WriteParticleFields(Cloth cloth, hid_t group)
   count = (hi - lo) / 3;
   PetscCall(VecGetArrayRead(cloth->layout.natural, &a));
   for (int c = 0; c < 3; c++) {
-    const hid_t type = c < 2 ? H5T_NATIVE_INT : H5T_NATIVE_DOUBLE;
+    const hid_t type   = c < 2 ? H5T_NATIVE_INT : H5T_NATIVE_DOUBLE;
     hid_t       fspace = H5Screate_simple(1, &dims, NULL), mspace = H5Screate_simple(1, &count, NULL), dset, dxpl;
     void       *buf;
 
@@ -489,20 +498,37 @@ static PetscErrorCode WriteXDMF(Cloth cloth)
 
       fprintf(fp, "   <Grid Name=\"step%06d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", (int)s, (double)out->frame_time[k]);
       fprintf(fp, "    <Topology TopologyType=\"%s\" NumberOfElements=\"%d\">\n", topology, (int)nq);
-      fprintf(fp, "     <DataItem Dimensions=\"%d %d\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/%s</DataItem>\n    </Topology>\n", (int)nq, (int)fs, (int)sizeof(PetscInt), base, faces);
-      fprintf(fp, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n", (int)np, base, (int)s);
-      fprintf(fp, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-      fprintf(fp, "    <Attribute Name=\"implicit\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/implicit</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-      fprintf(fp, "    <Attribute Name=\"rank\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/rank</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-      fprintf(fp, "    <Attribute Name=\"kappa\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/kappa</DataItem>\n    </Attribute>\n", (int)np, base, (int)s);
-      fprintf(fp, "    <Attribute Name=\"mass\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/mesh/mass</DataItem>\n    </Attribute>\n   </Grid>\n", (int)np, base);
+      fprintf(fp, "     <DataItem Dimensions=\"%d %d\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/mesh/%s</DataItem>\n    </Topology>\n", (int)nq,
+              (int)fs, (int)sizeof(PetscInt), base, faces);
+      fprintf(fp,
+              "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/position</DataItem>\n    </Geometry>\n",
+              (int)np, base, (int)s);
+      fprintf(fp,
+              "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%d 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/velocity</DataItem>\n    </Attribute>\n",
+              (int)np, base, (int)s);
+      fprintf(fp,
+              "    <Attribute Name=\"implicit\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/implicit</DataItem>\n    </Attribute>\n",
+              (int)np, base, (int)s);
+      fprintf(fp,
+              "    <Attribute Name=\"rank\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">%s:/steps/%06d/rank</DataItem>\n    </Attribute>\n",
+              (int)np, base, (int)s);
+      fprintf(fp,
+              "    <Attribute Name=\"kappa\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/steps/%06d/kappa</DataItem>\n    </Attribute>\n",
+              (int)np, base, (int)s);
+      fprintf(fp,
+              "    <Attribute Name=\"mass\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%d\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/mesh/mass</DataItem>\n    </Attribute>\n   </Grid>\n",
+              (int)np, base);
     }
     fprintf(fp, "  </Grid>\n </Domain>\n</Xdmf>\n");
     if (fclose(fp)) failed = 2;
     else if (rename(tmp, out->xmf)) failed = 3;
   }
   PetscCallMPI(MPI_Bcast(&failed, 1, MPI_INT, 0, PetscObjectComm((PetscObject)cloth)));
-  PetscCheck(!failed, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE, "Cannot %s the XDMF file %s%s", failed == 1 ? "create" : failed == 2 ? "write" : "rename to its place", tmp, failed == 2 ? " (disk full?)" : "");
+  PetscCheck(!failed, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE, "Cannot %s the XDMF file %s%s",
+             failed == 1   ? "create"
+             : failed == 2 ? "write"
+                           : "rename to its place",
+             tmp, failed == 2 ? " (disk full?)" : "");
   PetscFunctionReturn(0);
 }
 

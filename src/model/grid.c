@@ -31,7 +31,7 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
   for (PetscInt f = 0; f < mesh->nfaces; f++) mesh->face_group[f] = -1;
   for (PetscInt j = 0; j < ny; j++) {
     for (PetscInt i = 0; i < nx; i++) {
-      const PetscInt p = j * nx + i;
+      const PetscInt  p     = j * nx + i;
       /* each particle carries the cloth area nearest to it: a quarter quad per quad it touches */
       const PetscReal share = (i == 0 || i == nx - 1 ? 0.5 : 1.0) * (j == 0 || j == ny - 1 ? 0.5 : 1.0);
 
@@ -53,7 +53,7 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
     for (PetscInt i = 0; i < nx; i++) AddSpring(mesh, j * nx + i, (j + 1) * nx + i, CLOTH_STRUCTURAL);
   for (PetscInt j = 0; j + 1 < ny; j++) {
     for (PetscInt i = 0; i + 1 < nx; i++) {
-      const PetscInt q = j * nx + i;
+      const PetscInt q    = j * nx + i;
       PetscInt      *quad = &mesh->faces[4 * (j * (nx - 1) + i)];
 
       AddSpring(mesh, q, q + nx + 1, CLOTH_SHEAR);
@@ -68,7 +68,8 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
     for (PetscInt i = 0; i + 2 < nx; i++) AddSpring(mesh, j * nx + i, j * nx + i + 2, CLOTH_BENDING);
   for (PetscInt j = 0; j + 2 < ny; j++)
     for (PetscInt i = 0; i < nx; i++) AddSpring(mesh, j * nx + i, (j + 2) * nx + i, CLOTH_BENDING);
-  PetscCheck(mesh->ns == nsprings, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grid spring count %" PetscInt_FMT " is not the formula's %" PetscInt_FMT, mesh->ns, nsprings);
+  PetscCheck(mesh->ns == nsprings, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grid spring count %" PetscInt_FMT " is not the formula's %" PetscInt_FMT, mesh->ns,
+             nsprings);
   PetscFunctionReturn(0);
 }
 
@@ -99,9 +100,11 @@ PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
     PetscBool match = PETSC_FALSE;
     PetscInt  k;
 
-    PetscCheck((!cloth->shape.user_mesh && !cloth->shape.mesh_file[0]) || !strcmp(tok, "none"), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins %s: named pins need the grid mesh; use -hc_pin_indices with a given mesh or -hc_mesh", tok);
+    PetscCheck((!cloth->shape.user_mesh && !cloth->shape.mesh_file[0]) || !strcmp(tok, "none"), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+               "-hc_pins %s: named pins need the grid mesh; use -hc_pin_indices with a given mesh or -hc_mesh", tok);
     for (k = 0; k < (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins) && !match; k++) PetscCall(PetscStrcmp(tok, pins[k].name, &match));
-    PetscCheck(match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pins: unknown pin name '%s'; use top_left, top_right, bottom_left, bottom_right, top, bottom, left, right or none", tok);
+    PetscCheck(match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+               "-hc_pins: unknown pin name '%s'; use top_left, top_right, bottom_left, bottom_right, top, bottom, left, right or none", tok);
     k--;
     /* the rectangle of grid nodes the name pins; -1 stands for the last column or row */
     const PetscInt i0 = pins[k].i0 == -1 ? nx - 1 : pins[k].i0, i1 = pins[k].i1 == -1 ? nx - 1 : pins[k].i1;
@@ -113,7 +116,8 @@ PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
   for (PetscInt p = 0; p < cloth->pins.n; p++) {
     const PetscInt q = cloth->pins.indices[p];
 
-    PetscCheck(q >= 0 && q < mesh->np, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_pin_indices: particle %" PetscInt_FMT " is outside the cloth (0 to %" PetscInt_FMT ")", q, mesh->np - 1);
+    PetscCheck(q >= 0 && q < mesh->np, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+               "-hc_pin_indices: particle %" PetscInt_FMT " is outside the cloth (0 to %" PetscInt_FMT ")", q, mesh->np - 1);
     mesh->pinned[q] = PETSC_TRUE;
   }
   PetscFunctionReturn(0);

@@ -14,9 +14,11 @@ PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   MPI_Comm comm = PetscObjectComm((PetscObject)cloth);
 
   PetscFunctionBegin;
-  PetscCall(PetscOptionsInt("-hc_regions", "Number of grid rectangles with a material of their own", "", cloth->mat.nregions, &cloth->mat.nregions, NULL));
-  PetscCheck(cloth->mat.nregions >= 0 && cloth->mat.nregions <= CLOTH_MAX_REGIONS, comm, PETSC_ERR_USER_INPUT, "-hc_regions must be 0 to %d, not %" PetscInt_FMT, CLOTH_MAX_REGIONS, cloth->mat.nregions);
-  for (PetscInt r = 0; r < cloth->mat.nregions; r++) {
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_regions", "Number of grid rectangles with a material of their own", PETSC_MIN_INT,
+                            &cloth->mat.nregions, NULL));
+  PetscCall(ClothOptionsRequire((PetscBool)(cloth->mat.nregions >= 0 && cloth->mat.nregions <= CLOTH_MAX_REGIONS),
+                                "-hc_regions must be 0 to %d, not %" PetscInt_FMT, CLOTH_MAX_REGIONS, cloth->mat.nregions));
+  for (PetscInt r = 0; r < PetscMin(PetscMax(cloth->mat.nregions, 0), CLOTH_MAX_REGIONS); r++) {
     ClothRegion *region = &cloth->mat.regions[r];
     char         opt[64], help[128];
     PetscInt     n = 4;
@@ -26,33 +28,39 @@ PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, 
       PetscReal  *value, base;
       PetscBool   positive;
     } params[] = {
-      {"ks",         "structural stretch stiffness (N/m)",    &region->material[CLOTH_STRUCTURAL].k,  cloth->mat.family[CLOTH_STRUCTURAL].k,  PETSC_TRUE },
+      {"ks",         "structural stretch stiffness (N/m)",     &region->material[CLOTH_STRUCTURAL].k,  cloth->mat.family[CLOTH_STRUCTURAL].k,  PETSC_TRUE },
       {"kc",         "structural compression stiffness (N/m)", &region->material[CLOTH_STRUCTURAL].kc, cloth->mat.family[CLOTH_STRUCTURAL].kc, PETSC_TRUE },
       {"kshear",     "shear stiffness (N/m)",                  &region->material[CLOTH_SHEAR].k,       cloth->mat.family[CLOTH_SHEAR].k,       PETSC_FALSE},
       {"kbend",      "bending stiffness (N/m)",                &region->material[CLOTH_BENDING].k,     cloth->mat.family[CLOTH_BENDING].k,     PETSC_FALSE},
       {"kd",         "damping along its springs (N s/m)",      &region->material[CLOTH_STRUCTURAL].kd, cloth->mat.family[CLOTH_STRUCTURAL].kd, PETSC_FALSE},
-      {"mass_scale", "factor on its particles' masses",        &region->mass_scale,                    1.0,                                  PETSC_TRUE }
+      {"mass_scale", "factor on its particles' masses",        &region->mass_scale,                    1.0,                                    PETSC_TRUE }
     };
 
     if (cloth->shape.mesh_file[0]) {
       PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_group", r + 1));
       PetscCall(PetscSNPrintf(help, sizeof(help), "Region %" PetscInt_FMT ": a group (g NAME) of the -hc_mesh file", r + 1));
-      PetscCall(PetscOptionsString(opt, help, "", region->group, region->group, sizeof(region->group), &set));
-      PetscCheck(set && region->group[0], comm, PETSC_ERR_USER_INPUT, "%s needs the name of a group of -hc_mesh %s (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")", opt, cloth->shape.mesh_file, r + 1, cloth->mat.nregions);
+      PetscCall(ClothOptionsString(PetscOptionsObject, opt, help, region->group, sizeof(region->group), &set));
+      PetscCall(ClothOptionsRequire((PetscBool)(set && region->group[0]),
+                                    "%s needs the name of a group of -hc_mesh %s (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")", opt,
+                                    cloth->shape.mesh_file, r + 1, cloth->mat.nregions));
     } else {
       PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_rect", r + 1));
       PetscCall(PetscSNPrintf(help, sizeof(help), "Region %" PetscInt_FMT ": grid columns i0,i1 and rows j0,j1 (inclusive)", r + 1));
-      PetscCall(PetscOptionsIntArray(opt, help, "", region->rect, &n, &set));
-      PetscCheck(set && n == 4, comm, PETSC_ERR_USER_INPUT, "%s needs 4 values i0,i1,j0,j1 (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")", opt, r + 1, cloth->mat.nregions);
-      PetscCheck(region->rect[0] >= 0 && region->rect[0] <= region->rect[1] && region->rect[1] < cloth->shape.nx && region->rect[2] >= 0 && region->rect[2] <= region->rect[3] && region->rect[3] < cloth->shape.ny, comm, PETSC_ERR_USER_INPUT,
-               "%s %" PetscInt_FMT ",%" PetscInt_FMT ",%" PetscInt_FMT ",%" PetscInt_FMT " is not a rectangle of the %" PetscInt_FMT "x%" PetscInt_FMT " grid (0 <= i0 <= i1 < nx, 0 <= j0 <= j1 < ny)", opt, region->rect[0], region->rect[1], region->rect[2], region->rect[3], cloth->shape.nx, cloth->shape.ny);
+      PetscCall(ClothOptionsIntArray(PetscOptionsObject, opt, help, region->rect, &n, &set));
+      PetscCall(ClothOptionsRequire((PetscBool)(set && n == 4), "%s needs 4 values i0,i1,j0,j1 (region %" PetscInt_FMT " of -hc_regions %" PetscInt_FMT ")",
+                                    opt, r + 1, cloth->mat.nregions));
+      PetscCheck(region->rect[0] >= 0 && region->rect[0] <= region->rect[1] && region->rect[1] < cloth->shape.nx && region->rect[2] >= 0 &&
+                   region->rect[2] <= region->rect[3] && region->rect[3] < cloth->shape.ny,
+                 comm, PETSC_ERR_USER_INPUT,
+                 "%s %" PetscInt_FMT ",%" PetscInt_FMT ",%" PetscInt_FMT ",%" PetscInt_FMT " is not a rectangle of the %" PetscInt_FMT "x%" PetscInt_FMT
+                 " grid (0 <= i0 <= i1 < nx, 0 <= j0 <= j1 < ny)",
+                 opt, region->rect[0], region->rect[1], region->rect[2], region->rect[3], cloth->shape.nx, cloth->shape.ny);
     }
     for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(params); k++) {
       *params[k].value = params[k].base;
       PetscCall(PetscSNPrintf(opt, sizeof(opt), "-hc_region%" PetscInt_FMT "_%s", r + 1, params[k].suffix));
       PetscCall(PetscSNPrintf(help, sizeof(help), "Region %" PetscInt_FMT ": %s", r + 1, params[k].what));
-      PetscCall(PetscOptionsReal(opt, help, "", *params[k].value, params[k].value, NULL));
-      PetscCheck(!PetscIsInfOrNanReal(*params[k].value) && (*params[k].value > 0 || (!params[k].positive && *params[k].value == 0)), comm, PETSC_ERR_USER_INPUT, "%s must be a finite %s number, not %g", opt, params[k].positive ? "positive" : "non-negative", (double)*params[k].value);
+      PetscCall(ClothOptionsReal(PetscOptionsObject, comm, opt, help, params[k].positive ? CLOTH_POSITIVE : CLOTH_NONNEGATIVE, params[k].value, NULL));
     }
     region->material[CLOTH_SHEAR].kc   = region->material[CLOTH_SHEAR].k;
     region->material[CLOTH_BENDING].kc = region->material[CLOTH_BENDING].k;
@@ -68,7 +76,8 @@ PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
   PetscCall(PetscFree(mesh->region));
   PetscCall(PetscCalloc1(mesh->np, &mesh->region));
   if (!cloth->mat.nregions) PetscFunctionReturn(0);
-  PetscCheck(!cloth->shape.user_mesh || cloth->shape.mesh_file[0], PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_regions: a mesh given through ClothSetParticles has no grid rectangles and no groups");
+  PetscCheck(!cloth->shape.user_mesh || cloth->shape.mesh_file[0], PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+             "-hc_regions: a mesh given through ClothSetParticles has no grid rectangles and no groups");
   for (PetscInt r = 0; r < cloth->mat.nregions; r++) {
     const ClothRegion *region = &cloth->mat.regions[r];
 
@@ -77,7 +86,9 @@ PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
 
       for (g = 0; g < mesh->ngroups; g++)
         if (!strcmp(mesh->groups[g], region->group)) break;
-      PetscCheck(g < mesh->ngroups, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_region%" PetscInt_FMT "_group %s: -hc_mesh %s has no such group (it has %" PetscInt_FMT ")", r + 1, region->group, cloth->shape.mesh_file, mesh->ngroups);
+      PetscCheck(g < mesh->ngroups, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+                 "-hc_region%" PetscInt_FMT "_group %s: -hc_mesh %s has no such group (it has %" PetscInt_FMT ")", r + 1, region->group, cloth->shape.mesh_file,
+                 mesh->ngroups);
       for (PetscInt f = 0; f < mesh->nfaces; f++)
         if (mesh->face_group[f] == g)
           for (PetscInt c = 0; c < mesh->face_size; c++) mesh->region[mesh->faces[mesh->face_size * f + c]] = r + 1;

@@ -16,9 +16,11 @@ PETSC_INTERN PetscErrorCode ClothMeshDestroy(ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshApplyPins(Cloth, ClothMesh *);
 
 /* the laws of one spring (springs.c) */
-PETSC_INTERN void      ClothSpringEval(const PetscReal[3], const PetscReal[3], const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *, PetscReal[3], PetscReal[9], PetscReal[9]);
+PETSC_INTERN void      ClothSpringEval(const PetscReal[3], const PetscReal[3], const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily,
+                                       const ClothSpringMaterial *, PetscReal[3], PetscReal[9], PetscReal[9]);
 PETSC_INTERN PetscReal ClothSpringEnergy(const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *);
 PETSC_INTERN PetscReal ClothSpringTangentStiffness(const PetscReal[3], const PetscReal[3], PetscReal, ClothSpringFamily, const ClothSpringMaterial *);
-PETSC_INTERN PetscBool ClothSpringCompressionAhead(const PetscReal[3], const PetscReal[3], const PetscReal[3], const PetscReal[3], PetscReal, PetscReal, const ClothSpringMaterial *, PetscReal[9]);
+PETSC_INTERN PetscBool ClothSpringCompressionAhead(const PetscReal[3], const PetscReal[3], const PetscReal[3], const PetscReal[3], PetscReal, PetscReal,
+                                                   const ClothSpringMaterial *, PetscReal[9]);
 
 #endif

@@ -72,7 +72,7 @@ static int ComparePairs(const void *x, const void *y)
 /* The whole file in memory, so that a bad line stops the reader without an open FILE left behind */
 static PetscErrorCode ReadWholeFile(ObjFile *obj, char **text, size_t *len)
 {
-  FILE  *fp = fopen(obj->path, "rb");
+  FILE  *fp  = fopen(obj->path, "rb");
   size_t cap = 1 << 16, n = 0, got;
   int    err;
   char  *buf;
@@ -130,7 +130,8 @@ static PetscErrorCode ParseCorner(ObjFile *obj, PetscInt line, const char *tok, 
   PetscCheck(i != 0, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex index 0 in face corner '%s': OBJ indices start at 1", obj->path, line, tok);
   if (i > 0) *vertex = i - 1;
   else {
-    PetscCheck(obj->nv + i >= 0, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "relative vertex index %" PetscInt_FMT " points before the first vertex (%" PetscInt_FMT " vertices so far)", obj->path, line, i, obj->nv);
+    PetscCheck(obj->nv + i >= 0, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+               AT "relative vertex index %" PetscInt_FMT " points before the first vertex (%" PetscInt_FMT " vertices so far)", obj->path, line, i, obj->nv);
     *vertex = obj->nv + i;
   }
   PetscFunctionReturn(0);
@@ -150,7 +151,8 @@ static PetscErrorCode ParseVertex(ObjFile *obj, PetscInt line, char **save)
     PetscCheck(end != tok && !*end, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex coordinate '%s' is not a number", obj->path, line, tok);
     PetscCheck(n >= 3 || !PetscIsInfOrNanReal(c[n]), obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex coordinate '%s' is not finite", obj->path, line, tok);
   }
-  PetscCheck(n == 3 || n == 4 || n == 6, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "a vertex takes x y z, x y z w or x y z r g b, not %" PetscInt_FMT " values", obj->path, line, n);
+  PetscCheck(n == 3 || n == 4 || n == 6, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "a vertex takes x y z, x y z w or x y z r g b, not %" PetscInt_FMT " values",
+             obj->path, line, n);
   if (obj->nv == obj->maxv) {
     obj->maxv = PetscMax(1024, 2 * obj->maxv);
     PetscCall(PetscRealloc(3 * obj->maxv * sizeof(PetscReal), &obj->X));
@@ -169,7 +171,8 @@ static PetscErrorCode ParseFace(ObjFile *obj, PetscInt line, char **save)
   /* count every corner first, so that a polygon's message says how many it has */
   for (char *tok; (tok = strtok_r(NULL, WHITESPACE, save)); n++)
     if (n < 4) PetscCall(ParseCorner(obj, line, tok, &c[n]));
-  PetscCheck(n <= 4, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "a face of %" PetscInt_FMT " vertices: only triangles and quads are supported (split it into them)", obj->path, line, n);
+  PetscCheck(n <= 4, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+             AT "a face of %" PetscInt_FMT " vertices: only triangles and quads are supported (split it into them)", obj->path, line, n);
   PetscCheck(n >= 3, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "a face needs 3 or 4 vertices, not %" PetscInt_FMT, obj->path, line, n);
   if (obj->nf == obj->maxf) {
     obj->maxf = PetscMax(1024, 2 * obj->maxf);
@@ -208,8 +211,8 @@ static PetscErrorCode ParseGroup(ObjFile *obj, char **save)
 
 static PetscErrorCode Parse(ObjFile *obj, PetscInt *nlines)
 {
-  char    *text = NULL, *line, *next;
-  size_t   len = 0;
+  char    *text   = NULL, *line, *next;
+  size_t   len    = 0;
   PetscInt lineno = 0;
 
   PetscFunctionBegin;
@@ -229,7 +232,8 @@ static PetscErrorCode Parse(ObjFile *obj, PetscInt *nlines)
     else {
       /* texture coordinates, normals, objects, smoothing and materials: kept for nothing */
       PetscCall(PetscStrInList(key, "vt,vn,o,s,usemtl,mtllib", ',', &ignored));
-      PetscCheck(ignored, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "unknown or unsupported keyword '%s' (this reader knows v, f, vt, vn, g, o, s, usemtl, mtllib)", obj->path, lineno, key);
+      PetscCheck(ignored, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+                 AT "unknown or unsupported keyword '%s' (this reader knows v, f, vt, vn, g, o, s, usemtl, mtllib)", obj->path, lineno, key);
     }
   }
   PetscCall(PetscFree(text));
@@ -249,7 +253,7 @@ static PetscReal TriangleArea(const PetscReal *a, const PetscReal *b, const Pets
    when it is flat) */
 static PetscReal FaceArea(const ObjFile *obj, PetscInt f)
 {
-  const PetscInt *c = &obj->corner[4 * f];
+  const PetscInt  *c = &obj->corner[4 * f];
   const PetscReal *X = obj->X;
 
   if (FaceSize(obj, f) == 3) return TriangleArea(&X[3 * c[0]], &X[3 * c[1]], &X[3 * c[2]]);
@@ -287,9 +291,12 @@ static PetscErrorCode CheckFaces(const ObjFile *obj)
   for (PetscInt f = 0; f < obj->nf; f++) {
     const PetscInt *c = &obj->corner[4 * f], n = FaceSize(obj, f), line = obj->fline[f];
 
-    for (PetscInt k = 0; k < n; k++) PetscCheck(c[k] < obj->nv, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex index %" PetscInt_FMT " is out of range: the file has %" PetscInt_FMT " vertices", obj->path, line, c[k] + 1, obj->nv);
     for (PetscInt k = 0; k < n; k++)
-      for (PetscInt l = k + 1; l < n; l++) PetscCheck(c[k] != c[l], obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "degenerate face: vertex %" PetscInt_FMT " appears twice", obj->path, line, c[k] + 1);
+      PetscCheck(c[k] < obj->nv, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+                 AT "vertex index %" PetscInt_FMT " is out of range: the file has %" PetscInt_FMT " vertices", obj->path, line, c[k] + 1, obj->nv);
+    for (PetscInt k = 0; k < n; k++)
+      for (PetscInt l = k + 1; l < n; l++)
+        PetscCheck(c[k] != c[l], obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "degenerate face: vertex %" PetscInt_FMT " appears twice", obj->path, line, c[k] + 1);
   }
   for (PetscInt f = 0; f < obj->nf; f++) {
     const PetscInt *c = &obj->corner[4 * f], n = FaceSize(obj, f);
@@ -300,7 +307,8 @@ static PetscErrorCode CheckFaces(const ObjFile *obj)
     for (PetscInt k = 0; n == 4 && k < n; k++) area = PetscMin(area, TriangleArea(&obj->X[3 * c[(k + 3) % 4]], &obj->X[3 * c[k]], &obj->X[3 * c[(k + 1) % 4]]));
     if (area > DEGENERATE_AREA * longest * longest) continue;
     PetscCall(FaceVertices(obj, f, buf, sizeof(buf)));
-    SETERRQ(obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "degenerate face of vertices %s: no area (%g, with a longest edge of %g)", obj->path, obj->fline[f], buf, (double)area, (double)longest);
+    SETERRQ(obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "degenerate face of vertices %s: no area (%g, with a longest edge of %g)", obj->path, obj->fline[f], buf,
+            (double)area, (double)longest);
   }
   PetscFunctionReturn(0);
 }
@@ -337,12 +345,17 @@ static PetscErrorCode CheckVertices(const ObjFile *obj, PetscReal rtol)
       const PetscInt  p = PetscMin(perm[i], perm[j]), q = PetscMax(perm[i], perm[j]);
       const PetscReal dist = Distance(&obj->X[3 * p], &obj->X[3 * q]);
 
-      PetscCheck(dist > tol, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex %" PetscInt_FMT " is %g from vertex %" PetscInt_FMT " (line %" PetscInt_FMT "), within -hc_mesh_merge_tolerance %g of the bounding-box diagonal %g: duplicate vertices (merge them)", obj->path, obj->vline[q], q + 1, (double)dist, p + 1, obj->vline[p], (double)rtol, (double)diag);
+      PetscCheck(dist > tol, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+                 AT "vertex %" PetscInt_FMT " is %g from vertex %" PetscInt_FMT " (line %" PetscInt_FMT
+                    "), within -hc_mesh_merge_tolerance %g of the bounding-box diagonal %g: duplicate vertices (merge them)",
+                 obj->path, obj->vline[q], q + 1, (double)dist, p + 1, obj->vline[p], (double)rtol, (double)diag);
     }
   }
   for (PetscInt f = 0; f < obj->nf; f++)
     for (PetscInt k = 0; k < FaceSize(obj, f); k++) used[obj->corner[4 * f + k]] = PETSC_TRUE;
-  for (PetscInt p = 0; p < obj->nv; p++) PetscCheck(used[p], obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex %" PetscInt_FMT " is in no face: a particle would hang loose (remove it)", obj->path, obj->vline[p], p + 1);
+  for (PetscInt p = 0; p < obj->nv; p++)
+    PetscCheck(used[p], obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex %" PetscInt_FMT " is in no face: a particle would hang loose (remove it)", obj->path,
+               obj->vline[p], p + 1);
   PetscCall(PetscFree3(proj, perm, used));
   PetscFunctionReturn(0);
 }
@@ -411,12 +424,18 @@ static PetscErrorCode BuildSprings(const ObjFile *obj, ClothMesh *mesh)
     const PetscInt a = fe[g0].a, b = fe[g0].b;
 
     for (g1 = g0 + 1; g1 < nfe && fe[g1].a == a && fe[g1].b == b; g1++) { }
-    PetscCheck(g1 - g0 <= 2, obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "the edge between vertices %" PetscInt_FMT " and %" PetscInt_FMT " is in %" PetscInt_FMT " faces (lines %" PetscInt_FMT ", %" PetscInt_FMT ", %" PetscInt_FMT "%s): non-manifold edges are rejected", obj->path, obj->fline[fe[g0 + 2].face], a + 1, b + 1, g1 - g0, obj->fline[fe[g0].face], obj->fline[fe[g0 + 1].face], obj->fline[fe[g0 + 2].face], g1 - g0 > 3 ? ", ..." : "");
+    PetscCheck(g1 - g0 <= 2, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+               AT "the edge between vertices %" PetscInt_FMT " and %" PetscInt_FMT " is in %" PetscInt_FMT " faces (lines %" PetscInt_FMT ", %" PetscInt_FMT
+                  ", %" PetscInt_FMT "%s): non-manifold edges are rejected",
+               obj->path, obj->fline[fe[g0 + 2].face], a + 1, b + 1, g1 - g0, obj->fline[fe[g0].face], obj->fline[fe[g0 + 1].face], obj->fline[fe[g0 + 2].face],
+               g1 - g0 > 3 ? ", ..." : "");
     AddPair(pairs, &npairs, a, b, CLOTH_STRUCTURAL);
     if (g1 - g0 == 2) {
       const FaceEdge *A = &fe[g0], *B = &fe[g0 + 1];
 
-      PetscCheck(!SameVertices(obj, A->face, B->face), obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "this face has the same vertices as the face on line %" PetscInt_FMT ": a face given twice", obj->path, obj->fline[B->face], obj->fline[A->face]);
+      PetscCheck(!SameVertices(obj, A->face, B->face), obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+                 AT "this face has the same vertices as the face on line %" PetscInt_FMT ": a face given twice", obj->path, obj->fline[B->face],
+                 obj->fline[A->face]);
       for (PetscInt e = 0; e < 2; e++) {
         const PetscInt w = e ? b : a, p = OtherNeighbour(obj, A, w), q = OtherNeighbour(obj, B, w);
 
@@ -451,17 +470,14 @@ PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mes
 {
   MPI_Comm          comm = PetscObjectComm((PetscObject)cloth);
   ObjFile           obj  = {0};
-  PetscReal         rtol = 1e-9;
+  PetscReal         rtol = cloth->shape.merge_tolerance;
   PetscInt          nlines, nq = 0;
   PetscBool         set;
   const char *const grid[] = {"-hc_nx", "-hc_ny", "-hc_width", "-hc_height", "-hc_orientation", "-hc_origin"};
 
   PetscFunctionBegin;
-  PetscCheck(!cloth->shape.user_mesh, comm, PETSC_ERR_ARG_WRONGSTATE, "-hc_mesh %s: the cloth already has particles from ClothSetParticles; give one mesh", path);
-  PetscObjectOptionsBegin((PetscObject)cloth);
-  PetscCall(PetscOptionsReal("-hc_mesh_merge_tolerance", "Vertices of -hc_mesh closer than this fraction of the bounding-box diagonal are duplicates (rejected)", "", rtol, &rtol, NULL));
-  PetscOptionsEnd();
-  PetscCheck(!PetscIsInfOrNanReal(rtol) && rtol >= 0, comm, PETSC_ERR_USER_INPUT, "-hc_mesh_merge_tolerance must be a finite non-negative number, not %g", (double)rtol);
+  PetscCheck(!cloth->shape.user_mesh, comm, PETSC_ERR_ARG_WRONGSTATE, "-hc_mesh %s: the cloth already has particles from ClothSetParticles; give one mesh",
+             path);
   /* given, but the mesh file sets what they would: say so rather than ignore them silently */
   for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(grid); k++) {
     PetscCall(PetscOptionsHasName(((PetscObject)cloth)->options, ((PetscObject)cloth)->prefix, grid[k], &set));
@@ -472,8 +488,10 @@ PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mes
   obj.comm    = comm;
   obj.current = -1;
   PetscCall(Parse(&obj, &nlines));
-  PetscCheck(obj.nv || obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", path, nlines);
-  PetscCheck(obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)", path, nlines, obj.nv);
+  PetscCheck(obj.nv || obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", path,
+             nlines);
+  PetscCheck(obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)", path,
+             nlines, obj.nv);
   PetscCall(CheckFaces(&obj));
   PetscCall(CheckVertices(&obj, rtol));
   PetscCall(BuildSprings(&obj, mesh));

@@ -1,14 +1,15 @@
 /* Scene files: PETSc reads -options_file_yaml inside PetscInitialize and, when the YAML is broken,
    says only "YAML parser loading error". Check every scene file first, so that the error names
    the file, the line and the problem. */
-#include <hycloth.h>
+#include "model.h"
+#include "effects/effect.h"
 #include <yaml.h>
 #include <errno.h>
 #include <ctype.h>
 
 static int CheckFile(const char *path)
 {
-  FILE        *fp = fopen(path, "rb");
+  FILE         *fp = fopen(path, "rb");
   yaml_parser_t parser;
   yaml_event_t  event;
   int           ok = 1, done = 0;
@@ -26,7 +27,9 @@ static int CheckFile(const char *path)
       yaml_event_delete(&event);
     }
   }
-  if (!ok) fprintf(stderr, "hycloth: -options_file_yaml %s: not valid YAML: %s at line %lu, column %lu\n", path, parser.problem ? parser.problem : "parse error", (unsigned long)parser.problem_mark.line + 1, (unsigned long)parser.problem_mark.column + 1);
+  if (!ok)
+    fprintf(stderr, "hycloth: -options_file_yaml %s: not valid YAML: %s at line %lu, column %lu\n", path, parser.problem ? parser.problem : "parse error",
+            (unsigned long)parser.problem_mark.line + 1, (unsigned long)parser.problem_mark.column + 1);
   yaml_parser_delete(&parser);
   fclose(fp);
   return !ok;
@@ -55,22 +58,34 @@ int ClothCheckSceneFiles(MPI_Comm comm, int argc, char **argv)
   return bad;
 }
 
-/* Every hycloth option, without the dash: the "did you mean" candidates (tests/test_scene_keys.py
-   checks it against -help). Region options, hc_region<r>_..., are matched by their pattern. */
-static const char *const known[] = {"hc_integrator", "hc_dt", "hc_steps", "hc_hybrid_threshold", "hc_output", "hc_output_every", "hc_nx", "hc_ny", "hc_width", "hc_height", "hc_density", "hc_mass", "hc_orientation", "hc_origin", "hc_initial_stretch", "hc_ks", "hc_kc", "hc_kshear", "hc_kbend", "hc_kd", "hc_pins", "hc_pin_velocity", "hc_pin_indices", "hc_ksp_fail", "hc_initial_guess", "hc_newton_its", "hc_newton_rtol", "hc_contact", "hc_contact_depth", "hc_ksp_fallback", "hc_monitor", "hc_view", "hc_test_jacobian", "hc_blowup_factor", "hc_aij_fill", "hc_system_all_rows", "hc_subregion_solve", "hc_ghost_forces", "hc_partition", "hc_regions", "hc_effects", "hc_gravity", "hc_drag_coefficient", "hc_wind_velocity", "hc_wind_coefficient", "hc_wind_gust_amplitude", "hc_wind_gust_frequency", "hc_wind_implicit", "hc_plane_point", "hc_plane_normal", "hc_plane_friction", "hc_plane_thickness", "hc_sphere_center", "hc_sphere_radius", "hc_sphere_friction", "hc_sphere_thickness", "hc_box_min", "hc_box_max", "hc_box_friction", "hc_box_thickness", "hc_mesh", "hc_mesh_merge_tolerance", "hc_checkpoint", "hc_checkpoint_every", "hc_restart", "hc_progress"};
-static const char *const region_keys[] = {"rect", "group", "ks", "kc", "kshear", "kbend", "kd", "mass_scale"};
-
+/* A key the cloth knows: one its options helpers recorded (src/options.c: every option it read, or
+   knows of and did not read, this run), an option of a region (hc_region<r>_...), or of a registered
+   effect, hc_NAME or hc_NAME_..., which only an effect the scene names reads */
 static PetscBool Known(const char *key)
 {
-  for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(known); k++)
-    if (!strcmp(key, known[k])) return PETSC_TRUE;
+  PetscInt           n;
+  const char *const *keys;
+  const char        *name;
+
+  if (ClothOptionsKnownKeys(&n, &keys)) return PETSC_FALSE;
+  for (PetscInt k = 0; k < n; k++)
+    if (!strcmp(key, keys[k])) return PETSC_TRUE;
   if (!strncmp(key, "hc_region", 9) && isdigit((unsigned char)key[9])) {
     const char *rest = key + 9;
 
     while (isdigit((unsigned char)*rest)) rest++;
     if (*rest++ != '_') return PETSC_FALSE;
-    for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(region_keys); k++)
-      if (!strcmp(rest, region_keys[k])) return PETSC_TRUE;
+    for (PetscInt k = 0; k < n; k++)
+      if (!strncmp(keys[k], "hc_region1_", 11) && !strcmp(rest, keys[k] + 11)) return PETSC_TRUE;
+    /* no region was read: the suffixes of region 1 are unknown, so trust the pattern */
+    for (PetscInt k = 0; k < n; k++)
+      if (!strncmp(keys[k], "hc_region1_", 11)) return PETSC_FALSE;
+    return PETSC_TRUE;
+  }
+  for (PetscInt k = 0; !ClothEffectsRegisteredName(k, &name) && name; k++) {
+    const size_t len = strlen(name);
+
+    if (!strncmp(key + 3, name, len) && (key[3 + len] == 0 || key[3 + len] == '_')) return PETSC_TRUE;
   }
   return PETSC_FALSE;
 }
@@ -121,9 +136,7 @@ static PetscErrorCode CheckKeys(MPI_Comm comm, const char *path)
       depth--;
       expect_key = depth == 1;
       break;
-    case YAML_SEQUENCE_START_EVENT:
-      depth++;
-      break;
+    case YAML_SEQUENCE_START_EVENT: depth++; break;
     case YAML_SEQUENCE_END_EVENT:
       depth--;
       expect_key = depth == 1;
@@ -138,7 +151,11 @@ static PetscErrorCode CheckKeys(MPI_Comm comm, const char *path)
             const char *best = NULL;
             size_t      d    = (size_t)-1;
 
-            for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(known); k++) {
+            PetscInt           nknown;
+            const char *const *known;
+
+            PetscCall(ClothOptionsKnownKeys(&nknown, &known));
+            for (PetscInt k = 0; k < nknown; k++) {
               const size_t dk = Distance(key, known[k]);
 
               if (dk < d) {
@@ -146,20 +163,22 @@ static PetscErrorCode CheckKeys(MPI_Comm comm, const char *path)
                 best = known[k];
               }
             }
-            if (best && d <= 3) SETERRQ(comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: unknown key '%s'; did you mean '%s'?", path, (unsigned long)event.start_mark.line + 1, key, best);
-            SETERRQ(comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: unknown key '%s' (the options are listed by -help and in docs/options.md)", path, (unsigned long)event.start_mark.line + 1, key);
+            if (best && d <= 3)
+              SETERRQ(comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: unknown key '%s'; did you mean '%s'?", path,
+                      (unsigned long)event.start_mark.line + 1, key, best);
+            SETERRQ(comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: unknown key '%s' (the options are listed by -help and in docs/options.md)",
+                    path, (unsigned long)event.start_mark.line + 1, key);
           }
           PetscCall(PetscOptionsUsed(NULL, key, &used)); /* the database keeps names without the dash */
-          PetscCheck(used, comm, PETSC_ERR_USER_INPUT, "-options_file_yaml %s, line %lu: key '%s' is not used by this scene (an option of an effect missing from hc_effects, or of a mesh it does not have?)", path, (unsigned long)event.start_mark.line + 1, key);
+          PetscCheck(used, comm, PETSC_ERR_USER_INPUT,
+                     "-options_file_yaml %s, line %lu: key '%s' is not used by this scene (an option of an effect missing from hc_effects, or of a mesh it does not have?)",
+                     path, (unsigned long)event.start_mark.line + 1, key);
         }
         expect_key = 0;
       } else if (depth == 1) expect_key = 1;
       break;
-    case YAML_STREAM_END_EVENT:
-      done = 1;
-      break;
-    default:
-      break;
+    case YAML_STREAM_END_EVENT: done = 1; break;
+    default: break;
     }
     yaml_event_delete(&event);
   }

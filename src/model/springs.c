@@ -33,7 +33,8 @@ PetscReal ClothSpringEnergy(const PetscReal xa[3], const PetscReal xb[3], PetscR
   return 0.5 * AxialStiffness(l, rest, fam, m) * (l - rest) * (l - rest);
 }
 
-void ClothSpringEval(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam, const ClothSpringMaterial *m, PetscReal f[3], PetscReal Jx[9], PetscReal Jv[9])
+void ClothSpringEval(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, ClothSpringFamily fam,
+                     const ClothSpringMaterial *m, PetscReal f[3], PetscReal Jx[9], PetscReal Jv[9])
 {
   const PetscReal d[3] = {xa[0] - xb[0], xa[1] - xb[1], xa[2] - xb[2]};
   const PetscReal l    = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
@@ -69,7 +70,8 @@ void ClothSpringEval(const PetscReal xa[3], const PetscReal xb[3], const PetscRe
    kc: a pin dragged along its row at 10 m/s gained 0.2% of the cloth's energy scale in one step of
    1 ms that way (tests/test_stability.py). The rule is ours, not the paper's: -hc_compression_ahead
    false turns it off (METHOD.md's step as written). Returns whether it replaced Jx. */
-PetscBool ClothSpringCompressionAhead(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, PetscReal h, const ClothSpringMaterial *m, PetscReal Jx[9])
+PetscBool ClothSpringCompressionAhead(const PetscReal xa[3], const PetscReal xb[3], const PetscReal va[3], const PetscReal vb[3], PetscReal rest, PetscReal h,
+                                      const ClothSpringMaterial *m, PetscReal Jx[9])
 {
   const PetscReal d[3] = {xa[0] - xb[0], xa[1] - xb[1], xa[2] - xb[2]};
   const PetscReal l    = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);

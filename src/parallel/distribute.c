@@ -35,8 +35,9 @@ PetscErrorCode ClothDistribute(Cloth cloth)
   PetscCall(PetscMalloc1(2 * mesh->ns, &ends));
   PetscCall(PetscMalloc1(2 * mesh->ns, &cloth->layout.ghosts));
   for (PetscInt s = 0; s < mesh->ns; s++) {
-    const PetscInt a = global_of_input[mesh->ends[2 * s]], b = global_of_input[mesh->ends[2 * s + 1]];
-    const PetscBool oa = (PetscBool)(a >= cloth->layout.rstart && a < cloth->layout.rstart + nl), ob = (PetscBool)(b >= cloth->layout.rstart && b < cloth->layout.rstart + nl);
+    const PetscInt  a = global_of_input[mesh->ends[2 * s]], b = global_of_input[mesh->ends[2 * s + 1]];
+    const PetscBool oa = (PetscBool)(a >= cloth->layout.rstart && a < cloth->layout.rstart + nl),
+                    ob = (PetscBool)(b >= cloth->layout.rstart && b < cloth->layout.rstart + nl);
 
     if (!oa && !ob) continue;
     if (!oa) cloth->layout.ghosts[nghost++] = a;
@@ -56,9 +57,9 @@ PetscErrorCode ClothDistribute(Cloth cloth)
 
     PetscCall(LocalIndex(cloth, global_of_input[pa], &cloth->springs.ends[2 * k]));
     PetscCall(LocalIndex(cloth, global_of_input[pb], &cloth->springs.ends[2 * k + 1]));
-    cloth->springs.family[k]   = mesh->family[s];
-    cloth->springs.region[k]   = mesh->region[pa] == mesh->region[pb] ? mesh->region[pa] : 0; /* both ends in it */
-    cloth->springs.rest[k]     = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    cloth->springs.family[k] = mesh->family[s];
+    cloth->springs.region[k] = mesh->region[pa] == mesh->region[pb] ? mesh->region[pa] : 0; /* both ends in it */
+    cloth->springs.rest[k]   = PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
   }
   PetscCall(PetscFree(ends));
 
@@ -70,9 +71,11 @@ PetscErrorCode ClothDistribute(Cloth cloth)
     const PetscInt *face  = &mesh->faces[mesh->face_size * f];
     PetscBool       owned = PETSC_FALSE;
 
-    for (PetscInt c = 0; c < mesh->face_size; c++) owned = (PetscBool)(owned || (global_of_input[face[c]] >= cloth->layout.rstart && global_of_input[face[c]] < cloth->layout.rstart + nl));
+    for (PetscInt c = 0; c < mesh->face_size; c++)
+      owned = (PetscBool)(owned || (global_of_input[face[c]] >= cloth->layout.rstart && global_of_input[face[c]] < cloth->layout.rstart + nl));
     if (!owned) continue;
-    for (PetscInt c = 0; c < mesh->face_size; c++) PetscCall(LocalIndex(cloth, global_of_input[face[c]], &cloth->layout.lfaces[mesh->face_size * cloth->layout.nlfaces + c]));
+    for (PetscInt c = 0; c < mesh->face_size; c++)
+      PetscCall(LocalIndex(cloth, global_of_input[face[c]], &cloth->layout.lfaces[mesh->face_size * cloth->layout.nlfaces + c]));
     cloth->layout.nlfaces++;
   }
 
@@ -87,8 +90,8 @@ PetscErrorCode ClothDistribute(Cloth cloth)
       const PetscInt g = l < nl ? cloth->layout.rstart + l : cloth->layout.ghosts[l - nl], p = input_of_any[g];
 
       cloth->layout.input_of_global[l] = p;
-      cloth->mass[l]            = mesh->mass[p];
-      cloth->pinned[l]          = mesh->pinned[p];
+      cloth->mass[l]                   = mesh->mass[p];
+      cloth->pinned[l]                 = mesh->pinned[p];
     }
     PetscCall(PetscFree(input_of_any));
   }
@@ -125,7 +128,8 @@ PetscErrorCode ClothDistribute(Cloth cloth)
     for (PetscInt c = 0; c < 3; c++) centroid[c] += mesh->X[3 * p + c] / np;
   PetscCall(VecGetArray(cloth->X, &x));
   for (PetscInt l = 0; l < nl; l++)
-    for (PetscInt c = 0; c < 3; c++) x[3 * l + c] = centroid[c] + cloth->shape.initial_stretch * (mesh->X[3 * cloth->layout.input_of_global[l] + c] - centroid[c]);
+    for (PetscInt c = 0; c < 3; c++)
+      x[3 * l + c] = centroid[c] + cloth->shape.initial_stretch * (mesh->X[3 * cloth->layout.input_of_global[l] + c] - centroid[c]);
   PetscCall(VecRestoreArray(cloth->X, &x));
   PetscCall(VecGetArray(cloth->V, &v));
   for (PetscInt l = 0; l < nl; l++)

@@ -34,9 +34,11 @@ static PetscErrorCode MetisParts(Cloth cloth, PetscMPIInt nparts, PetscInt part[
   METIS_SetDefaultOptions(options);
   options[METIS_OPTION_NUMBERING] = 0;
   options[METIS_OPTION_SEED]      = 17; /* the same partition every run */
-  if (cloth->layout.partitioner == CLOTH_PARTITION_METIS_RECURSIVE) status = METIS_PartGraphRecursive(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
+  if (cloth->layout.partitioner == CLOTH_PARTITION_METIS_RECURSIVE)
+    status = METIS_PartGraphRecursive(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
   else status = METIS_PartGraphKway(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
-  PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS failed to partition %" PetscInt_FMT " particles into %d parts (status %d)", mesh->np, nparts, status);
+  PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS failed to partition %" PetscInt_FMT " particles into %d parts (status %d)", mesh->np,
+             nparts, status);
   for (PetscInt p = 0; p < mesh->np; p++) part[p] = where[p];
   PetscCall(PetscFree3(xadj, adj, where));
   PetscCall(PetscFree(deg));
@@ -54,7 +56,8 @@ PetscErrorCode ClothPartition(Cloth cloth, PetscInt global_of_input[], PetscInt 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
-  PetscCheck(mesh->np >= size, comm, PETSC_ERR_USER_INPUT, "%" PetscInt_FMT " particles cannot be shared by %d ranks: every rank needs at least one; use fewer ranks or a larger cloth", mesh->np, size);
+  PetscCheck(mesh->np >= size, comm, PETSC_ERR_USER_INPUT,
+             "%" PetscInt_FMT " particles cannot be shared by %d ranks: every rank needs at least one; use fewer ranks or a larger cloth", mesh->np, size);
   if (cloth->layout.partitioner == CLOTH_PARTITION_DEFAULT) cloth->layout.partitioner = size > 1 ? CLOTH_PARTITION_METIS : CLOTH_PARTITION_CONTIGUOUS;
   PetscCall(PetscMalloc1(mesh->np, &part));
   PetscCall(PetscCalloc2(size, &count, size + 1, &offset));
@@ -67,7 +70,8 @@ PetscErrorCode ClothPartition(Cloth cloth, PetscInt global_of_input[], PetscInt 
     for (PetscMPIInt r = 0; r < size; r++) empty += !count[r];
     if (empty) {
       /* METIS may leave parts empty on tiny graphs: fall back rather than idle a rank */
-      PetscCall(PetscPrintf(comm, "hycloth: %s left %" PetscInt_FMT " of %d ranks without particles; using -hc_partition contiguous\n", ClothPartitioners[cloth->layout.partitioner], empty, size));
+      PetscCall(PetscPrintf(comm, "hycloth: %s left %" PetscInt_FMT " of %d ranks without particles; using -hc_partition contiguous\n",
+                            ClothPartitioners[cloth->layout.partitioner], empty, size));
       cloth->layout.partitioner = CLOTH_PARTITION_CONTIGUOUS;
     }
     for (PetscMPIInt r = 0; r < size; r++) count[r] = 0;
@@ -85,8 +89,8 @@ PetscErrorCode ClothPartition(Cloth cloth, PetscInt global_of_input[], PetscInt 
     largest       = PetscMax(largest, count[r]);
   }
   for (PetscInt p = 0; p < mesh->np; p++) global_of_input[p] = offset[part[p]]++;
-  *n      = count[rank];
-  *rstart = offset[rank] - count[rank];
+  *n                     = count[rank];
+  *rstart                = offset[rank] - count[rank];
   cloth->layout.edge_cut = 0;
   for (PetscInt s = 0; s < mesh->ns; s++) cloth->layout.edge_cut += part[mesh->ends[2 * s]] != part[mesh->ends[2 * s + 1]];
   cloth->layout.load_imbalance = (PetscReal)largest * size / mesh->np;

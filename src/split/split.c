@@ -18,8 +18,12 @@ PetscErrorCode ClothSplitSetFromOptions(PetscOptionItems *PetscOptionsObject, Cl
   MPI_Comm comm = PetscObjectComm((PetscObject)cloth);
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_hybrid_threshold", "Bound on kappa = (h/m)(k_s h + 2 k_d) below which a particle's springs are explicit", CLOTH_NONNEGATIVE, &cloth->split->threshold, NULL));
-  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_system_all_rows", "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)", &cloth->split->all_rows, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_hybrid_threshold",
+                             "Bound on kappa = (h/m)(k_s h + 2 k_d) below which a particle's springs are explicit", CLOTH_NONNEGATIVE, &cloth->split->threshold,
+                             NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_system_all_rows",
+                             "Put every free particle into the linear system, explicit ones as diagonal rows (to measure what leaving them out saves)",
+                             &cloth->split->all_rows, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -129,4 +133,3 @@ PetscErrorCode ClothSplitNumberRows(Cloth cloth)
   PetscCall(PetscArraycpy(cloth->split->implicit_prev, cloth->split->implicit, cloth->springs.n));
   PetscFunctionReturn(0);
 }
-

@@ -19,12 +19,12 @@ static PetscInt Find(PetscInt *parent, PetscInt i)
    particles, and those that cross ranks (a member has an implicit spring to another rank's). */
 PetscErrorCode ClothCountSubregions(Cloth cloth, ClothSubregionReport *report)
 {
-  const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
-  PetscInt      *parent, roots = 0;
-  PetscReal     *label, *local, *best, max;
-  PetscBool      changed = PETSC_TRUE, *boundary;
-  Vec            size, cross;
-  PetscInt       rlo, rhi, ncross = 0;
+  const PetscInt     nl = cloth->nlocal, nt = nl + cloth->nghost;
+  PetscInt          *parent, roots          = 0;
+  PetscReal         *label, *local, *best, max;
+  PetscBool          changed = PETSC_TRUE, *boundary;
+  Vec                size, cross;
+  PetscInt           rlo, rhi, ncross = 0;
   const PetscScalar *sz, *cr;
 
   PetscFunctionBegin;

@@ -60,7 +60,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
 
     if (r < 0) continue;
     cloth->system->blk_col[cloth->system->blk_ptr[r - rstart]] = r;
-    fill[r - rstart]                           = 1;
+    fill[r - rstart]                                           = 1;
   }
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     for (PetscInt e = 0; e < 2; e++) {
@@ -71,7 +71,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
       if (!cloth->split->implicit[s] || p >= nl || rp < 0) continue;
       cloth->system->slot[4 * s + 2 * e] = cloth->system->blk_ptr[rp - rstart];
       if (rq < 0) continue;
-      cloth->system->slot[4 * s + 2 * e + 1]                                    = cloth->system->blk_ptr[rp - rstart] + fill[rp - rstart];
+      cloth->system->slot[4 * s + 2 * e + 1]                                            = cloth->system->blk_ptr[rp - rstart] + fill[rp - rstart];
       cloth->system->blk_col[cloth->system->blk_ptr[rp - rstart] + fill[rp - rstart]++] = rq;
     }
   }
@@ -107,7 +107,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
 PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar *f, Vec W, PetscBool newton)
 {
   const PetscInt     nl = cloth->nlocal;
-  const PetscReal    h  = cloth->dt, wx = newton ? -1 : 1, wv = newton ? -1 : 0;
+  const PetscReal    h = cloth->dt, wx = newton ? -1 : 1, wv = newton ? -1 : 0;
   Vec                Xl, Vl, Wl;
   const PetscScalar *x, *v, *w;
   PetscScalar       *b, *val;
@@ -142,7 +142,7 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
     if (cloth->split->row[l] < 0) continue;
     for (PetscInt c = 0; c < 3; c++) {
       val[9 * cloth->system->blk_ptr[r] + 4 * c] = cloth->mass[l];
-      b[3 * r + c]                       = h * f[3 * l + c];
+      b[3 * r + c]                               = h * f[3 * l + c];
     }
     /* an effect's own blocks go in with the particle's springs: implicit rows only */
     if (effects && cloth->split->implicit_particle[l]) {
@@ -157,8 +157,10 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
     PetscReal      fa[3], Jx[9], Jv[9], off[9], dw[3];
 
     if (!cloth->split->implicit[s]) continue;
-    ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, Jx, Jv);
-    if (cloth->springs.family[s] == CLOTH_STRUCTURAL && !newton && cloth->mat.compression_ahead) ClothSpringCompressionAhead(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], h, ClothSpringMaterialOf(cloth, s), Jx);
+    ClothSpringEval(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s), fa, Jx,
+                    Jv);
+    if (cloth->springs.family[s] == CLOTH_STRUCTURAL && !newton && cloth->mat.compression_ahead)
+      ClothSpringCompressionAhead(&x[3 * a], &x[3 * bb], &v[3 * a], &v[3 * bb], cloth->springs.rest[s], h, ClothSpringMaterialOf(cloth, s), Jx);
     for (PetscInt i = 0; i < 9; i++) off[i] = h * h * Jx[i] + h * Jv[i];
     for (PetscInt c = 0; c < 3; c++) dw[c] = w[3 * a + c] - w[3 * bb + c];
     /* the same blocks serve both ends: df_b/dx_b = df_a/dx_a, df_b/dx_a = -df_a/dx_a */
@@ -187,7 +189,8 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
     for (PetscInt k = 0; k < n; k++) {
       const PetscInt r = rstart + k, len = cloth->system->blk_ptr[k + 1] - cloth->system->blk_ptr[k];
 
-      PetscCall(MatSetValuesBlocked(cloth->system->A, 1, &r, len, &cloth->system->blk_col[cloth->system->blk_ptr[k]], &val[9 * cloth->system->blk_ptr[k]], INSERT_VALUES));
+      PetscCall(MatSetValuesBlocked(cloth->system->A, 1, &r, len, &cloth->system->blk_col[cloth->system->blk_ptr[k]], &val[9 * cloth->system->blk_ptr[k]],
+                                    INSERT_VALUES));
     }
     PetscCall(MatAssemblyBegin(cloth->system->A, MAT_FINAL_ASSEMBLY));
     PetscCall(MatAssemblyEnd(cloth->system->A, MAT_FINAL_ASSEMBLY));

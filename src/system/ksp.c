@@ -17,21 +17,28 @@ PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *PetscOptionsObject, C
 {
   ClothSystem       system = cloth->system;
   const char *const fail[] = {"warn", "error"}, *const guess[] = {"zero", "explicit"}, *const fallback[] = {"none", "cg"}, *const solve[] = {"global", "local"};
-  PetscInt          mode;
+  PetscInt mode;
 
   PetscFunctionBegin;
   mode = system->fail_error;
   PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ksp_fail", "When the linear solve fails: stop with an error, or warn and go on", fail, 2, &mode, NULL));
   system->fail_error = (PetscBool)mode;
   mode               = system->fallback;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ksp_fallback", "A linear solve that fails is taken on by CG with symmetric SOR (cg, the hybrid's default) or not (none, the implicit's)", fallback, 2, &mode, NULL));
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_ksp_fallback",
+                              "A linear solve that fails is taken on by CG with symmetric SOR (cg, the hybrid's default) or not (none, the implicit's)",
+                              fallback, 2, &mode, NULL));
   system->fallback = (PetscBool)mode;
   mode             = system->explicit_guess;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_initial_guess", "Initial guess of the linear solve: explicit (h M^-1 f, the paper's) or zero", guess, 2, &mode, NULL));
+  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_initial_guess", "Initial guess of the linear solve: explicit (h M^-1 f, the paper's) or zero", guess, 2,
+                              &mode, NULL));
   system->explicit_guess = (PetscBool)mode;
-  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_aij_fill", "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", &system->aij_fill, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_aij_fill",
+                             "Refill an AIJ matrix's values in place while its pattern holds, instead of MatSetValuesBlocked", &system->aij_fill, NULL));
   mode = system->local_solve;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_subregion_solve", "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP", solve, 2, &mode, NULL));
+  PetscCall(
+    ClothOptionsEList(PetscOptionsObject, "-hc_subregion_solve",
+                      "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP",
+                      solve, 2, &mode, NULL));
   system->local_solve = (PetscBool)mode;
   PetscFunctionReturn(0);
 }
@@ -95,8 +102,9 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
   {
     /* CG needs a symmetric preconditioner: the hybrid's forward SOR sweep is not, so with -ksp_type cg
        and no sweep chosen by the user, sweep symmetrically */
-    PetscBool cg, sor, chosen = PETSC_FALSE;
-    const char *sweeps[] = {"-pc_sor_symmetric", "-pc_sor_forward", "-pc_sor_backward", "-pc_sor_local_symmetric", "-pc_sor_local_forward", "-pc_sor_local_backward"};
+    PetscBool   cg, sor, chosen = PETSC_FALSE;
+    const char *sweeps[] = {"-pc_sor_symmetric",       "-pc_sor_forward",       "-pc_sor_backward",
+                            "-pc_sor_local_symmetric", "-pc_sor_local_forward", "-pc_sor_local_backward"};
 
     PetscCall(PetscObjectTypeCompare((PetscObject)ksp, KSPCG, &cg));
     PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCSOR, &sor));

@@ -10,12 +10,12 @@
 
 PetscErrorCode ClothSystemSolveLocal(Cloth cloth, ClothSolveReport *report)
 {
-  MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
-  const PetscInt     nl = cloth->nlocal;
-  PetscInt           rstart, ncross = 0, nloc = 0, *cross, *loc, its[2] = {0, 0}, itsmax[2], reasons[2] = {PETSC_MAX_INT, PETSC_MAX_INT}, reasonmin[2], ncross_total;
-  IS                 iscross, isloc;
-  Mat                Ad;
-  PetscScalar       *xa;
+  MPI_Comm       comm = PetscObjectComm((PetscObject)cloth);
+  const PetscInt nl   = cloth->nlocal;
+  PetscInt     rstart, ncross = 0, nloc = 0, *cross, *loc, its[2] = {0, 0}, itsmax[2], reasons[2] = {PETSC_MAX_INT, PETSC_MAX_INT}, reasonmin[2], ncross_total;
+  IS           iscross, isloc;
+  Mat          Ad;
+  PetscScalar *xa;
   const PetscScalar *ba;
   KSPConvergedReason reason;
   PetscBool          reuse;

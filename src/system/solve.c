@@ -39,7 +39,11 @@ static PetscErrorCode SolveFallback(Cloth cloth, ClothSolveReport *report)
     PetscCall(KSPSetNormType(cloth->system->fallback_ksp, KSP_NORM_UNPRECONDITIONED));
     PetscCall(KSPSetInitialGuessNonzero(cloth->system->fallback_ksp, PETSC_TRUE));
     PetscCall(KSPSetFromOptions(cloth->system->fallback_ksp));
-    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "NOTE: step %" PetscInt_FMT " (t = %g): the linear solve did not converge (%s after %" PetscInt_FMT " iterations); CG with symmetric SOR takes it on (-hc_ksp_fallback cg), here and in every step it happens again (stats ksp_fallbacks). For such a scene -ksp_type cg saves the failed iterations\n", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations));
+    PetscCall(
+      PetscPrintf(PetscObjectComm((PetscObject)cloth),
+                  "NOTE: step %" PetscInt_FMT " (t = %g): the linear solve did not converge (%s after %" PetscInt_FMT
+                  " iterations); CG with symmetric SOR takes it on (-hc_ksp_fallback cg), here and in every step it happens again (stats ksp_fallbacks). For such a scene -ksp_type cg saves the failed iterations\n",
+                  cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations));
   }
   PetscCall(KSPSetOperators(cloth->system->fallback_ksp, cloth->system->A, cloth->system->A));
   PetscCall(KSPSolve(cloth->system->fallback_ksp, cloth->system->b, cloth->system->dv));
@@ -94,8 +98,15 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
   PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
   report->residual = bnorm > 0 ? rnorm / bnorm : rnorm;
   if (report->reason < 0) {
-    PetscCheck(!cloth->system->fail_error, PetscObjectComm((PetscObject)cloth), PETSC_ERR_NOT_CONVERGED, "Step %" PetscInt_FMT " (t = %g): the linear solve failed, %s after %" PetscInt_FMT " iterations, relative residual %g%s. Raise -ksp_max_it, change -ksp_type/-pc_type, lower -hc_dt, or pass -hc_ksp_fail warn to go on", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations, (double)report->residual, cloth->system->fallback ? " (with the CG fallback)" : "");
-    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: step %" PetscInt_FMT " (t = %g): linear solve %s after %" PetscInt_FMT " iterations, relative residual %g; going on (-hc_ksp_fail warn)\n", cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations, (double)report->residual));
+    PetscCheck(!cloth->system->fail_error, PetscObjectComm((PetscObject)cloth), PETSC_ERR_NOT_CONVERGED,
+               "Step %" PetscInt_FMT " (t = %g): the linear solve failed, %s after %" PetscInt_FMT
+               " iterations, relative residual %g%s. Raise -ksp_max_it, change -ksp_type/-pc_type, lower -hc_dt, or pass -hc_ksp_fail warn to go on",
+               cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations, (double)report->residual,
+               cloth->system->fallback ? " (with the CG fallback)" : "");
+    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth),
+                          "WARNING: step %" PetscInt_FMT " (t = %g): linear solve %s after %" PetscInt_FMT
+                          " iterations, relative residual %g; going on (-hc_ksp_fail warn)\n",
+                          cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations, (double)report->residual));
   }
   PetscCall(VecGetArrayRead(cloth->system->dv, &sol));
   for (PetscInt l = 0; l < cloth->nlocal; l++)

@@ -8,24 +8,24 @@
 
 struct _ClothSystem {
   /* options */
-  PetscBool fail_error;     /* -hc_ksp_fail error */
-  PetscBool explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
-  PetscBool fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
-  PetscBool aij_fill;       /* -hc_aij_fill: refill AIJ values in place */
-  PetscBool local_solve;    /* -hc_subregion_solve local */
+  PetscBool    fail_error;     /* -hc_ksp_fail error */
+  PetscBool    explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
+  PetscBool    fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
+  PetscBool    aij_fill;       /* -hc_aij_fill: refill AIJ values in place */
+  PetscBool    local_solve;    /* -hc_subregion_solve local */
   /* the matrix, its vectors and its solvers */
-  Mat A;
-  Vec b, dv, r;
-  KSP ksp, fallback_ksp;
+  Mat          A;
+  Vec          b, dv, r;
+  KSP          ksp, fallback_ksp;
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
   PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
   PetscScalar *blk_val;
   PetscInt    *aij_pos;    /* where each block value lives in the AIJ arrays (aijfill.c) */
   PetscBool    aij_mapped; /* aij_pos is valid for the current matrix */
   /* -hc_subregion_solve local: the subregions inside a rank, and those across ranks */
-  KSP ksp_local, ksp_cross;
-  Mat A_local, A_cross;
-  Vec b_local, x_local;
+  KSP          ksp_local, ksp_cross;
+  Mat          A_local, A_cross;
+  Vec          b_local, x_local;
 };
 typedef struct _ClothSystem *ClothSystem;
 
