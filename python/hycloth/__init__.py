@@ -3,6 +3,7 @@
     hycloth.Cloth(comm=None, options=None)   the solver, stepped from Python (petsc4py, MPI)
     hycloth.open("run.h5")                   a run's output file, read with h5py (no MPI)
     python -m hycloth render|plot|info ...   pictures and summaries of an output file
+    hycloth.runs.run(args, ranks=2)          the executable run (under mpiexec), its errors and -log_view
 
 Cloth is loaded on first use, so reading and drawing results never starts MPI or PETSc.
 See docs/python.md."""
