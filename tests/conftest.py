@@ -1,70 +1,45 @@
-"""Shared helpers for the pytest tests that run the hycloth executable under mpiexec."""
+"""Shared helpers for the pytest tests that run the hycloth executable under mpiexec. Runs go
+through hycloth.runs (python/hycloth/runs.py), the one runner and error parser of the scripts and
+the tests; run_hycloth here only fixes the tests' habits (a working directory is required, a
+failed run fails the test)."""
 import os
-import re
 import signal
-import subprocess
 import time
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-HYCLOTH = REPO / "build" / "hycloth"
-TIMEOUT = 300  # seconds; every run here is meant to take about one
+from hycloth import runs
+from hycloth.runs import petsc_error_message  # noqa: F401  (the tests import it from here)
 
-# Open MPI refuses to run as root and to put more ranks than cores without these
-os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
-os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-os.environ.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+REPO = runs.REPO
+TIMEOUT = runs.TIMEOUT  # seconds; every run here is meant to take about one
+
+# Open MPI refuses to run as root and to put more ranks than cores without these (hycloth.runs
+# sets them for its runs too; the tests' own mpiexec runs of Python drivers inherit them here)
+for _name, _value in runs.OPEN_MPI_DEFAULTS.items():
+    os.environ.setdefault(_name, _value)
 # After MPI_Abort (how a PETSc error ends a run) Open MPI waits this long, 1 s by default, before
 # it kills the ranks; the error tests run dozens of failing runs, so don't wait
 os.environ.setdefault("OMPI_MCA_odls_base_sigkill_timeout", "0")
+# Shared memory and self only, and a singleton that starts no daemon: Open MPI's probing of
+# other transports costs about 0.3 s per process here. The whole suite has run with these since
+# tests/test_accuracy.py imported scripts/accuracy_runs.py (which set them) at collection
+for _name, _value in (("OMPI_MCA_ess_singleton_isolated", "1"), ("OMPI_MCA_pml", "ob1"), ("OMPI_MCA_btl", "self,vader")):
+    os.environ.setdefault(_name, _value)
 
 # A small cloth and a short run, so that each test takes about a second
 SMALL = ["-hc_nx", "8", "-hc_ny", "8", "-hc_steps", "20"]
 
 
-def hycloth_command(args, ranks=1):
-    """The mpiexec command line that runs hycloth with these arguments on `ranks` ranks."""
-    return ["mpiexec", "-n", str(ranks), str(HYCLOTH)] + [str(a) for a in args]
-
-
-def run_hycloth(args, ranks=1, cwd=None, check=True):
-    """Runs `mpiexec -n ranks hycloth args` in `cwd` (pass the test's tmp_path: hycloth writes
-    hycloth.h5 into its working directory unless told otherwise, so there is no default) and
-    returns the CompletedProcess, with text stdout and stderr. With check=True a non-zero exit
-    fails the test, showing the program's output."""
+def run_hycloth(args, ranks=1, cwd=None, check=True, **kwargs):
+    """hycloth.runs.run of `mpiexec -n ranks hycloth args` in `cwd` (pass the test's tmp_path:
+    hycloth writes hycloth.h5 into its working directory unless told otherwise, so there is no
+    default); returns the runs.Result (returncode, stdout, stderr, output, ...). With check=True
+    a non-zero exit fails the test, showing the program's output. Other keywords go to runs.run."""
     if cwd is None:
         raise ValueError("run_hycloth needs cwd=, e.g. the test's tmp_path")
-    proc = subprocess.run(hycloth_command(args, ranks), cwd=cwd, stdin=subprocess.DEVNULL,
-                          capture_output=True, text=True, timeout=TIMEOUT)
+    result = runs.run(args, ranks=ranks, cwd=cwd, **kwargs)
     if check:
-        assert proc.returncode == 0, (f"{' '.join(proc.args)} exited {proc.returncode}\n"
-                                      f"--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}")
-    return proc
-
-
-def petsc_error_message(text):
-    """The message lines of PETSc's error report(s) in `text`, without the "[r]PETSC ERROR: "
-    prefixes: the lines between the "Error Message" banner and the "See https://petsc.org" line,
-    less PETSc's list of unused options (which repeats options and values from the command line
-    and so would let any failure pass for the one under test). A line may start with the end of
-    the progress line (rank 0's stdout is a terminal under mpiexec, and that line has no newline
-    of its own), so the prefix is looked for anywhere in it."""
-    lines, inside = [], False
-    for line in text.splitlines():
-        m = re.search(r"\[\d+\]PETSC ERROR: ?(.*)", line)
-        if not m:
-            # Open MPI's MPI_ABORT notice, printed as another rank aborts, can come between the
-            # prefix and the rest of the banner line
-            inside = inside or bool(re.match(r"-+ Error Message -+", line))
-            continue
-        body = m.group(1)
-        if "Error Message" in body and body.startswith("-"):
-            inside = True
-        elif body.startswith("See https://petsc.org"):
-            inside = False
-        elif inside and not body.startswith(("WARNING! There are option(s)", "Option left:")):
-            lines.append(body)
-    return lines
+        assert result.returncode == 0, result.describe()
+    return result
 
 
 def h5_str(value):

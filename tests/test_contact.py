@@ -17,9 +17,7 @@ ALWAYS = ["-hc_contact_depth", 0]
 
 
 def run(tmp_path, args, ranks=1, name="run"):
-    out = tmp_path / f"{name}.h5"
-    run_hycloth([str(a) for a in args] + ["-hc_output", str(out)], ranks=ranks, cwd=tmp_path)
-    f = h5py.File(out, "r")
+    f = h5py.File(run_hycloth(args, ranks, tmp_path, output=tmp_path / f"{name}.h5").output, "r")
     return f, [f["steps"][k]["position"][()] for k in sorted(f["steps"])], [f["steps"][k]["velocity"][()] for k in sorted(f["steps"])]
 
 

@@ -10,9 +10,7 @@ CLOTH = ["-hc_nx", "14", "-hc_ny", "12", "-hc_steps", "50", "-hc_output_every", 
 
 
 def run(tmp_path, name, args, ranks):
-    out = tmp_path / f"{name}.h5"
-    run_hycloth(args + ["-hc_output", out], ranks=ranks, cwd=tmp_path)
-    return h5py.File(out, "r")
+    return h5py.File(run_hycloth(args, ranks, tmp_path, output=tmp_path / f"{name}.h5").output, "r")
 
 
 @pytest.mark.parametrize("integrator", ["hybrid", "implicit"])

@@ -10,9 +10,8 @@ from conftest import run_hycloth, petsc_error_message
 
 
 def run(tmp_path, name, args, ranks=1):
-    out = tmp_path / f"{name}.h5"
-    proc = run_hycloth(args + ["-hc_output", out], ranks=ranks, cwd=tmp_path)
-    return h5py.File(out, "r"), proc
+    result = run_hycloth(args, ranks, tmp_path, output=tmp_path / f"{name}.h5")
+    return h5py.File(result.output, "r"), result
 
 
 def frames(f, dataset="position"):

@@ -3,13 +3,12 @@ file size limit in each rank, `ulimit -f`, stands in for a small disk: the write
 way, with EFBIG instead of ENOSPC). Each run must stop with an error naming the file, exit
 non-zero, and never leave a file that says it is complete."""
 import hashlib
-import os
-import subprocess
 
 import h5py
 import pytest
+from hycloth import runs
 
-from conftest import HYCLOTH, TIMEOUT, petsc_error_message, run_hycloth
+from conftest import petsc_error_message, run_hycloth
 
 RUN = ["-hc_nx", 16, "-hc_ny", 16, "-hc_steps", 400, "-hc_output_every", 5]
 
@@ -18,10 +17,8 @@ def run_limited(args, ranks, cwd, kbytes):
     """hycloth under mpiexec with every rank's files limited to `kbytes` KiB. SIGXFSZ is ignored,
     so a write past the limit fails (EFBIG) as one on a full disk does (ENOSPC) rather than
     killing the rank. Shared memory between ranks is off: its segments would count too."""
-    command = " ".join(["trap '' XFSZ;", f"ulimit -f {kbytes};", "exec", str(HYCLOTH)] + [str(a) for a in args])
-    env = dict(os.environ, OMPI_MCA_btl="self,tcp")
-    return subprocess.run(["mpiexec", "-n", str(ranks), "bash", "-c", command], cwd=cwd, env=env,
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=TIMEOUT)
+    limited = ["bash", "-c", f"trap '' XFSZ; ulimit -f {kbytes}; exec \"$0\" \"$@\"", runs.executable()]
+    return runs.run(args, ranks, cwd, exe=limited, env={"OMPI_MCA_btl": "self,tcp"})
 
 
 def error_text(proc):

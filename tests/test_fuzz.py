@@ -9,9 +9,10 @@ import os
 import subprocess
 
 import h5py
+from hycloth import runs
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from conftest import HYCLOTH, petsc_error_message
+from conftest import petsc_error_message
 
 EXAMPLES = int(os.environ.get("HYCLOTH_FUZZ_EXAMPLES", "40"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
@@ -105,18 +106,17 @@ scenes = st.dictionaries(st.sampled_from(sorted(OPTIONS)), st.none(), max_size=8
 
 def run_case(tmp_path, args):
     """Runs hycloth (one rank, no mpiexec: an MPI singleton) and checks the verdict every case
-    must meet; returns the CompletedProcess."""
+    must meet; returns the runs.Result."""
     out = tmp_path / "fuzz.h5"
     for stale in (out, tmp_path / "fuzz.xmf"):
         stale.unlink(missing_ok=True)
-    command = [str(HYCLOTH)] + [str(a) for a in BASE + args + ["-hc_output", out]]
+    args = BASE + args + ["-hc_output", out]
     try:
-        proc = subprocess.run(command, cwd=tmp_path, stdin=subprocess.DEVNULL, capture_output=True,
-                              text=True, errors="replace", timeout=CASE_TIMEOUT)
+        proc = runs.run(args, ranks=None, cwd=tmp_path, timeout=CASE_TIMEOUT)
     except subprocess.TimeoutExpired:
-        raise AssertionError(f"hang: {' '.join(command)} ran for more than {CASE_TIMEOUT} s")
-    text = proc.stdout + proc.stderr
-    where = f"{' '.join(command)}\n--- exit {proc.returncode}\n{text[-4000:]}"
+        raise AssertionError(f"hang: {' '.join(runs.command(args, None))} ran for more than {CASE_TIMEOUT} s")
+    text = proc.text
+    where = f"{' '.join(proc.command)}\n--- exit {proc.returncode}\n{text[-4000:]}"
     assert proc.returncode >= 0, f"killed by signal {-proc.returncode}: {where}"
     assert "Caught signal" not in text and "Segmentation" not in text, where
     if proc.returncode == 0:

@@ -10,9 +10,7 @@ HEM = ["-hc_nx", "12", "-hc_ny", "10", "-hc_regions", "1", "-hc_region1_rect", "
 
 
 def run(tmp_path, name, args, ranks=1):
-    out = tmp_path / f"{name}.h5"
-    run_hycloth(args + ["-hc_output", out], ranks=ranks, cwd=tmp_path)
-    return h5py.File(out, "r")
+    return h5py.File(run_hycloth(args, ranks, tmp_path, output=tmp_path / f"{name}.h5").output, "r")
 
 
 def test_region_masses_and_labels(tmp_path):

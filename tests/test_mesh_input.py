@@ -90,9 +90,7 @@ def springs_by_family(f):
 
 
 def run_mesh(tmp_path, mesh, args=(), ranks=1, name="run.h5"):
-    out = tmp_path / name
-    run_hycloth(["-hc_mesh", mesh, "-hc_output", out] + list(args), ranks=ranks, cwd=tmp_path)
-    return out
+    return run_hycloth(["-hc_mesh", mesh, *args], ranks, tmp_path, output=tmp_path / name).output
 
 
 def last_positions(path):

@@ -11,7 +11,9 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from vtkmodules.vtkIOXdmf2 import vtkXdmfReader
 
-from conftest import h5_str, hycloth_command, kill_run, run_hycloth, session_process_groups
+from hycloth import runs
+
+from conftest import h5_str, kill_run, run_hycloth, session_process_groups
 
 NX, NY, STEPS, EVERY, DT = 6, 5, 10, 4, 1e-3
 FRAMES = [0, 4, 8, 10]  # step 0, every EVERY steps, and the last step
@@ -208,7 +210,7 @@ def test_killed_run_is_readable_and_incomplete(tmp_path, ranks):
     # many steps, so that the run is surely still going when it is killed
     steps = 100000
     args = ["-hc_nx", 20, "-hc_ny", 20, "-hc_steps", steps, "-hc_output_every", 5, "-hc_output", out]
-    proc = subprocess.Popen(hycloth_command(args, ranks), cwd=tmp_path, stdin=subprocess.DEVNULL,
+    proc = subprocess.Popen(runs.command(args, ranks), cwd=tmp_path, stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 60

@@ -25,9 +25,7 @@ def last_positions(path):
 
 
 def run(tmp_path, name, args, ranks=1):
-    out = tmp_path / f"{name}.h5"
-    run_hycloth(args + ["-hc_output", str(out)], ranks=ranks, cwd=tmp_path)
-    return out
+    return run_hycloth(args, ranks, tmp_path, output=tmp_path / f"{name}.h5").output
 
 
 FREE_STRETCHED = SMALL + ["-hc_kd", "0", "-hc_effects", "none", "-hc_pins", "none", "-hc_initial_stretch", "1.1"]

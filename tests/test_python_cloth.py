@@ -14,10 +14,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from hycloth import runs
 
 from conftest import REPO, TIMEOUT, run_hycloth
 
-PYTHON = REPO / "build" / "venv" / "bin" / "python"
+PYTHON = runs.PYTHON
 DRIVER = Path(__file__).resolve().parent / "python_driver.py"
 
 # 20 steps of an 8x8 cloth; solves to 1e-10 so that rank counts agree closely
@@ -37,8 +38,7 @@ def run_driver(tmp_path, ranks, scenarios, petsc_args=(), check=True):
     """Runs the driver's scenarios on `ranks` ranks; returns (rank 0's results, the process)."""
     spec, out = tmp_path / "spec.json", tmp_path / "results.pickle"
     spec.write_text(json.dumps({"scenarios": scenarios}))
-    proc = subprocess.run(["mpiexec", "-n", str(ranks), str(PYTHON), str(DRIVER), str(spec), str(out), *petsc_args],
-                          cwd=tmp_path, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=TIMEOUT)
+    proc = runs.run([DRIVER, spec, out, *petsc_args], ranks, cwd=tmp_path, exe=[PYTHON])
     if check:
         assert proc.returncode == 0, f"driver exited {proc.returncode}\n--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}"
     return (pickle.loads(out.read_bytes()) if out.exists() else None), proc

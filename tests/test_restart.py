@@ -11,7 +11,9 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import hycloth_command, kill_run, petsc_error_message, run_hycloth
+from hycloth import runs
+
+from conftest import kill_run, petsc_error_message, run_hycloth
 
 # A scene where every part of the state matters: gusting wind (a function of time), pins moving
 # through the air, a floor to land on
@@ -106,7 +108,7 @@ def test_resume_after_sigkill(tmp_path):
     ends bit for bit where the uninterrupted run ends."""
     args = ["-hc_nx", 16, "-hc_ny", 16, "-hc_steps", 3000, "-hc_output_every", 50,
             "-hc_checkpoint", "ck.h5", "-hc_checkpoint_every", 100]
-    proc = subprocess.Popen(hycloth_command(args + ["-hc_output", "killed.h5"], 2), cwd=tmp_path,
+    proc = subprocess.Popen(runs.command(args + ["-hc_output", "killed.h5"], 2), cwd=tmp_path,
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
