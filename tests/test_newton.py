@@ -7,17 +7,10 @@ paper's single linearisation leaves it large. The scene: a 6x6 drape pulled by i
 (10, 0, 5) m/s with h = 1e-2 s, so that a step moves the pins about the spacing across their
 springs (docs/stability.md, finding 5). The hybrid's criterion sends the structural springs implicit there
 (kappa 0.33 at an interior particle) and most shear and bending springs explicit."""
-import subprocess
-import sys
-
 import h5py
 import numpy as np
 import pytest
-
-from conftest import REPO, petsc_error_message
-
-sys.path.insert(0, str(REPO / "scripts"))
-import stability_map as sm  # noqa: E402
+from hycloth import runs, stability
 
 H, STEPS = 1e-2, 3
 SCENE = ["-hc_nx", 6, "-hc_ny", 6, "-hc_dt", H, "-hc_steps", STEPS, "-hc_output_every", 1, "-hc_pin_velocity", "10,0,5",
@@ -74,8 +67,8 @@ def backward_euler_residuals(path, hybrid=False):
     springs = mesh["springs"].reshape(-1, 2)
     family = mesh["spring_family"]
     rest = np.linalg.norm(mesh["rest_position"][springs[:, 0]] - mesh["rest_position"][springs[:, 1]], axis=1)
-    material, g = sm.materials(options), sm.gravity(options)
-    kd = float(sm.option_value(options, "hc_kd"))
+    material, g = stability.materials(options), stability.gravity(options)
+    kd = float(stability.option_value(options, "hc_kd"))
     mass = mesh["mass"]
     m = mass[:, None]
     free = np.ones(len(m), bool)
@@ -101,11 +94,9 @@ def backward_euler_residuals(path, hybrid=False):
 
 
 def run(tmp_path, args, ranks=1):
-    out = tmp_path / "run.h5"
-    proc = subprocess.run(sm.command(SCENE + list(args) + ["-hc_output", out], ranks), cwd=tmp_path, capture_output=True,
-                          text=True, timeout=300, stdin=subprocess.DEVNULL)
-    assert proc.returncode == 0, " ".join(petsc_error_message(proc.stdout + proc.stderr)) or proc.stderr[-2000:]
-    return out
+    result = runs.run(SCENE + list(args), ranks, cwd=tmp_path, output=tmp_path / "run.h5")
+    assert result.returncode == 0, " ".join(result.error_message) or result.stderr[-2000:]
+    return result.output
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
@@ -157,9 +148,7 @@ def test_newton_stops_at_its_tolerance(tmp_path):
     ("-hc_newton_rtol", "nan", "-hc_newton_rtol must be a finite non-negative number, not nan"),
 ])
 def test_bad_newton_options_are_rejected(tmp_path, option, value, message):
-    out = tmp_path / "run.h5"
-    proc = subprocess.run(sm.command(SCENE + [option, value, "-hc_output", out]), cwd=tmp_path, capture_output=True, text=True,
-                          timeout=120, stdin=subprocess.DEVNULL)
-    assert proc.returncode != 0
-    assert message in " ".join(petsc_error_message(proc.stdout + proc.stderr))
-    assert not out.exists()
+    result = runs.run(SCENE + [option, value], cwd=tmp_path, output=tmp_path / "run.h5", timeout=120)
+    assert result.returncode != 0
+    assert message in " ".join(result.error_message)
+    assert not result.output.exists()

@@ -1,7 +1,8 @@
 """Hard cases stay numerically stable (issue 4, parts 1 and 3), at 1 and 2 ranks.
 
 Each case of CASES states what it is and its pass criterion; `evaluate` measures a run (through
-scripts/stability_map.py, which makes docs/stability.md from the same cases) and checks it.
+hycloth.stability, with which scripts/stability_map.py makes docs/stability.md from the same
+cases) and checks it.
 
 For `implicit` and `hybrid` ("stable"): the run completes every step with no failed solve;
 positions, velocities and energies stay finite; the total energy E = kinetic + elastic + gravity
@@ -27,11 +28,10 @@ default Richardson + SOR (omega 1, at most 2000 sweeps) the stiff cases cannot c
 1e-6 (test_default_sor_*). "blow-up" (explicit, rk4 at steps where they cannot be stable): the
 run stops with a non-zero exit and a message naming the step and the particle, and its output
 file opens, holds only finite frames from before that step and says complete = 0."""
+import dataclasses
 import json
 import math
 import re
-import subprocess
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,11 +39,9 @@ import h5py
 import hycloth
 import numpy as np
 import pytest
+from hycloth import runs, stability
 
-from conftest import REPO, TIMEOUT, petsc_error_message
-
-sys.path.insert(0, str(REPO / "scripts"))
-import stability_map as sm  # noqa: E402
+from conftest import TIMEOUT, petsc_error_message
 
 H = 1 / 30
 ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
@@ -54,14 +52,14 @@ DRIVER = Path(__file__).resolve().parent / "stability_driver.py"
 NEWTON = ["-hc_newton_its", 20]
 INTEGRATOR_ARGS = {
     "implicit": ["-hc_integrator", "implicit"],
-    "hybrid": ["-hc_integrator", "hybrid"] + sm.HYBRID_CG,
+    "hybrid": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG,
     "hybrid-sor": ["-hc_integrator", "hybrid"],
     "hybrid-sor-alone": ["-hc_integrator", "hybrid", "-hc_ksp_fallback", "none"],
     "hybrid-sor-warn": ["-hc_integrator", "hybrid", "-hc_ksp_fallback", "none", "-hc_ksp_fail", "warn"],
     "implicit-newton": ["-hc_integrator", "implicit"] + NEWTON,
-    "hybrid-newton": ["-hc_integrator", "hybrid"] + sm.HYBRID_CG + NEWTON,
+    "hybrid-newton": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG + NEWTON,
     "implicit-project": ["-hc_integrator", "implicit", "-hc_contact", "project"],
-    "hybrid-project": ["-hc_integrator", "hybrid", "-hc_contact", "project"] + sm.HYBRID_CG,
+    "hybrid-project": ["-hc_integrator", "hybrid", "-hc_contact", "project"] + stability.HYBRID_CG,
     "explicit": ["-hc_integrator", "explicit"],
     "explicit-safe": ["-hc_integrator", "explicit"],
     "rk4": ["-hc_integrator", "rk4"],
@@ -358,7 +356,8 @@ class Outcome:
 
 
 def run_case(case, integrator, ranks, workdir):
-    """Runs the case; returns (the Run, whether the state came from Python)."""
+    """Runs the case; returns its runs.Result (for a state set from Python, the driver's run, with
+    the library's error, if any, first in its stdout and as exit status 1)."""
     workdir.mkdir(parents=True, exist_ok=True)
     args = list(case.args) + INTEGRATOR_ARGS[integrator]
     if integrator == "explicit-safe":
@@ -367,17 +366,16 @@ def run_case(case, integrator, ranks, workdir):
         args = case.mesh(workdir) + args
     name = f"{case.name}_{integrator}_{ranks}"
     if case.python_state is None:
-        return sm.run_hycloth(args, workdir, name, ranks)
+        return stability.run(args, workdir, name, ranks)
     out, spec, result = workdir / f"{name}.h5", workdir / f"{name}.json", workdir / f"{name}.result.json"
     options = {}
     for key, value in zip(args[::2], args[1::2]):
         options[str(key).lstrip("-")] = str(value)
     options["hc_output"] = str(out)
     spec.write_text(json.dumps({"options": options, **case.python_state}))
-    proc = subprocess.run(["mpiexec", "-n", str(ranks), str(sm.PYTHON), str(DRIVER), str(spec), str(result)], cwd=workdir,
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=TIMEOUT)
+    proc = runs.run([DRIVER, spec, result], ranks, cwd=workdir, exe=[runs.PYTHON], timeout=TIMEOUT)
     error = json.loads(result.read_text())["error"] if result.exists() else f"driver exited {proc.returncode}: {proc.stderr[-2000:]}"
-    return sm.Run(1 if error else proc.returncode, (error or "") + proc.stdout + proc.stderr, out)
+    return dataclasses.replace(proc, returncode=1 if error else proc.returncode, stdout=(error or "") + proc.stdout, output=out)
 
 
 def energy_budget(case, m):
@@ -399,8 +397,8 @@ def energy_budget(case, m):
     budget = np.full(n, m.e0)
     if case.energy == "wind":
         opts = m.data["options"]
-        c, w0 = float(sm.option_value(opts, "hc_wind_coefficient")), np.array([float(v) for v in sm.option_value(opts, "hc_wind_velocity").split(",")])
-        a, freq = float(sm.option_value(opts, "hc_wind_gust_amplitude")), float(sm.option_value(opts, "hc_wind_gust_frequency"))
+        c, w0 = float(stability.option_value(opts, "hc_wind_coefficient")), np.array([float(v) for v in stability.option_value(opts, "hc_wind_velocity").split(",")])
+        a, freq = float(stability.option_value(opts, "hc_wind_gust_amplitude")), float(stability.option_value(opts, "hc_wind_gust_frequency"))
         quads = m.data["mesh"]["faces"]
         triangles = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
         frames = {k: x for k, _, x, _ in m.frames}
@@ -444,7 +442,7 @@ def check_stable(case, integrator, m, outcome):
     structural = m.data["springs"][m.data["mesh"]["spring_family"] == 0]
     rest = m.data["rest"][m.data["mesh"]["spring_family"] == 0]
     keep = rest > 0
-    ks = float(sm.option_value(m.data["options"], "hc_ks"))
+    ks = float(stability.option_value(m.data["options"], "hc_ks"))
     steps_of = {k: i for i, k in enumerate(m.data["stats"]["step"])}
     for step, t, x, v in m.frames:
         ratio = np.linalg.norm(x[structural[keep, 0]] - x[structural[keep, 1]], axis=1) / rest[keep]
@@ -492,12 +490,12 @@ def evaluate(case, integrator, ranks, workdir):
     check (the Outcome says what failed), so scripts/stability_map can tabulate it."""
     run = run_case(case, integrator, ranks, Path(workdir))
     outcome = Outcome(False, "")
-    if not run.path.exists():
+    if not run.output.exists():
         outcome.failures.append(f"no output file (exit {run.returncode}): {' '.join(petsc_error_message(run.text))[:600] or run.text[-600:]}")
         outcome.verdict = "FAILED: " + "; ".join(outcome.failures)
         return outcome
-    m = sm.measure(run, initial_from_frame=case.python_state is not None)
-    m.data["path"] = run.path
+    m = stability.measure(run, initial_from_frame=case.python_state is not None)
+    m.data["path"] = run.output
     outcome.steps, outcome.strain, outcome.ksp_its = m.steps_done, m.strain, m.ksp_max_iterations
     if case.clearance is not None:
         outcome.clearance = min(float(np.min(case.clearance(x[~np.isin(np.arange(len(x)), m.data["mesh"]["pinned"])])))
@@ -560,22 +558,22 @@ def test_coincident_vertices_are_rejected(tmp_path, tolerance):
     coincident vertices are duplicates (docs/meshes.md: 0 rejects only coincident ones), and the
     file is rejected naming them, before any output is made."""
     args = folded_obj(tmp_path / "folded.obj") + ["-hc_steps", 2] + ([] if tolerance is None else ["-hc_mesh_merge_tolerance", tolerance])
-    run = sm.run_hycloth(args, tmp_path, "rejected")
+    run = stability.run(args, tmp_path, "rejected")
     message = " ".join(petsc_error_message(run.text))
     assert run.returncode != 0
     shown = "1e-09" if tolerance is None else "0."
     assert re.search(rf"vertex \d+ is 0\.? from vertex \d+ .*within -hc_mesh_merge_tolerance {re.escape(shown)} .*duplicate vertices", message), message
-    assert not run.path.exists()
+    assert not run.output.exists()
 
 
 # -- part 3: the stability map's claim, on a few points of its own machinery
 
 @pytest.mark.parametrize("ks", [25, 1600, 102400])
 def test_explicit_is_stable_where_kappa_is_at_most_0_2(tmp_path, ks):
-    """Every map point with kappa <= 0.2 is stable with explicit integration (scripts/stability_map.py
+    """Every map point with kappa <= 0.2 is stable with explicit integration (hycloth.stability
     defines the scene and "stable"): here at kappa = 0.05 and 0.2 for three stiffnesses."""
     for kappa in (0.05, 0.2):
-        point = sm.map_point("explicit", ks, sm.dt_at_kappa(ks, kappa), tmp_path)
+        point = stability.map_point("explicit", ks, stability.dt_at_kappa(ks, kappa), tmp_path)
         assert point.kappa <= 0.2 + 1e-12 and point.stable, point
 
 
@@ -583,8 +581,8 @@ def test_explicit_is_stable_where_kappa_is_at_most_0_2(tmp_path, ks):
 def test_hybrid_is_stable_at_every_step(tmp_path, ks):
     """Every map point is stable with the hybrid, from kappa = 0.2 to 4 times the explicit
     limit and to the map's largest step."""
-    for dt in (sm.dt_at_kappa(ks, 0.2), 4 * sm.linear_limit_dt(ks), sm.MAP_DT[-1]):
-        point = sm.map_point("hybrid", ks, dt, tmp_path, sm.HYBRID_CG)
+    for dt in (stability.dt_at_kappa(ks, 0.2), 4 * stability.linear_limit_dt(ks), stability.MAP_DT[-1]):
+        point = stability.map_point("hybrid", ks, dt, tmp_path, stability.HYBRID_CG)
         assert point.stable, point
 
 
@@ -595,7 +593,7 @@ def test_a_state_set_from_python_is_the_runs_initial_state(tmp_path, ranks):
     case = CASE_BY_NAME["random_velocity"]
     run = run_case(case, "implicit", ranks, tmp_path)
     assert run.returncode == 0, run.text[-2000:]
-    with h5py.File(run.path, "r") as f:
+    with h5py.File(run.output, "r") as f:
         mass, v0 = f["mesh"]["mass"][()], f["steps"]["000000"]["velocity"][()]
         kinetic = 0.5 * np.sum(mass * np.sum(v0 ** 2, axis=1))
         assert kinetic > 1.0  # the random velocities, not the cloth at rest
