@@ -1,4 +1,4 @@
-"""The accuracy study's machinery (scripts/accuracy_runs.py, scripts/accuracy.py) on a tiny
+"""The accuracy study's machinery (hycloth.accuracy, scripts/accuracy_study) on a tiny
 case, a 5x5 pendulum for 0.1 s: the error of a run against itself is zero, the error falls as
 the step falls, a blow-up is counted as unstable, and the study's CSV has a row per
 configuration. Nothing here looks at wall time."""
@@ -9,12 +9,10 @@ import sys
 from argparse import Namespace
 
 import pytest
+from hycloth import accuracy
+from hycloth.accuracy import Config, Scene, energy_error, position_error, run, slope
 
 from conftest import REPO
-
-sys.path.insert(0, str(REPO / "scripts"))
-import accuracy  # noqa: E402
-from accuracy_runs import Config, Scene, energy_error, position_error, run, slope  # noqa: E402
 
 TINY = Scene("tiny", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5])
 
@@ -52,7 +50,7 @@ def test_a_blowup_is_unstable_not_a_crash(reference, tmp_path):
 
 
 def test_the_csv_has_a_row_per_configuration(tmp_path):
-    subprocess.run([sys.executable, str(REPO / "scripts" / "accuracy.py"), "--tiny", "--out", str(tmp_path)],
+    subprocess.run([sys.executable, str(REPO / "scripts" / "accuracy_study"), "--tiny", "--out", str(tmp_path)],
                    check=True, capture_output=True, text=True, timeout=240)
     with open(tmp_path / "accuracy.csv") as f:
         rows = list(csv.DictReader(f))

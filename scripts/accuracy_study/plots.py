@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
-from accuracy_tables import MARKERS, METHOD_ORDER, by, good, pareto  # noqa: E402
+from .tables import MARKERS, METHOD_ORDER, by, good, pareto  # noqa: E402
 
 
 def log_axes(ax, x=True):

@@ -1,9 +1,11 @@
-"""The machinery of the accuracy study (scripts/accuracy.py): run hycloth on a scene with one
-configuration, read its HDF5 output, and measure it against a reference run.
+"""The accuracy study's runs (scripts/accuracy_study makes docs/accuracy.md from them): run
+hycloth on a scene with one configuration, read its HDF5 output, and measure it against a
+reference run; and the plans, which runs each version of the study makes.
 
 A run writes a frame every FRAME seconds (so every step size used divides FRAME, and runs at
 different steps share their frame times); its cost is the sum of the /stats wall_seconds (the
-steps only: set-up and output are left out), the median over repeated runs."""
+steps only: set-up and output are left out), the median over repeated runs. The runs are 1
+rank, one at a time, started without mpiexec (hycloth.runs)."""
 import fcntl
 import math
 import os
@@ -15,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-import hycloth
+from . import runs
+from .results import open as open_results
 
-REPO = Path(__file__).resolve().parent.parent
-HYCLOTH = REPO / "build" / "hycloth"
+REPO = runs.REPO
 FRAME = 0.02  # seconds between output frames: 50 frames per second
 GRAVITY = 9.81
 # A run whose kinetic energy passes this times the cloth's energy scale stops as blown up. The
@@ -29,14 +31,12 @@ RUN_TIMEOUT = 900  # seconds; a run that takes longer counts as failed rather th
 
 BUILD_LOCK = "/tmp/hycloth-build.lock"  # held by whoever rebuilds build/ (flock ... ninja)
 
-# Open MPI refuses to run as root without the first two. The runs are 1 rank, started without
-# mpiexec: the others keep the singleton from starting a daemon and probing network transports,
-# which costs about 0.3 s per process here and does not touch the steps' time
-for _name, _value in (("OMPI_ALLOW_RUN_AS_ROOT", "1"), ("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"),
-                      ("OMPI_MCA_ess_singleton_isolated", "1"), ("OMPI_MCA_pml", "ob1"), ("OMPI_MCA_btl", "self,vader")):
-    os.environ.setdefault(_name, _value)
-
-executable = HYCLOTH  # what launch() runs: build/hycloth, or a snapshot of it (snapshot_build)
+# The runs are 1 rank, started without mpiexec: these keep the singleton from starting a daemon
+# and probing network transports, which costs about 0.3 s per process here and does not touch
+# the steps' time (a value already in the environment is kept)
+SINGLETON = {"OMPI_MCA_ess_singleton_isolated": "1", "OMPI_MCA_pml": "ob1", "OMPI_MCA_btl": "self,vader"}
+executable = None  # what launch() runs: None for runs.executable() (build/hycloth), or a snapshot of it
+environment = {}  # variables of its runs besides SINGLETON: the snapshot's LD_LIBRARY_PATH
 
 
 def snapshot_build(directory):
@@ -46,13 +46,14 @@ def snapshot_build(directory):
     global executable
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    built = runs.executable()
     with open(BUILD_LOCK, "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_SH)
-        for name in ("hycloth", "libhycloth.so"):
-            shutil.copy2(HYCLOTH.parent / name, directory / name)
+        for name in (built.name, "libhycloth.so"):
+            shutil.copy2(built.parent / name, directory / name)
     # the executable's RUNPATH names build/; LD_LIBRARY_PATH comes first
-    os.environ["LD_LIBRARY_PATH"] = f"{directory}:{os.environ['LD_LIBRARY_PATH']}" if os.environ.get("LD_LIBRARY_PATH") else str(directory)
-    executable = directory / "hycloth"
+    environment["LD_LIBRARY_PATH"] = f"{directory}:{os.environ['LD_LIBRARY_PATH']}" if os.environ.get("LD_LIBRARY_PATH") else str(directory)
+    executable = directory / built.name
 
 
 @dataclass
@@ -128,39 +129,25 @@ def steps_per(interval, dt):
     return n
 
 
-def error_line(text):
-    """PETSc's error message (its class, then the text, e.g. the blow-up report) on one line, for the CSV."""
-    lines, inside = [], False
-    for line in text.splitlines():
-        if "PETSC ERROR:" not in line:
-            continue
-        body = line.split("PETSC ERROR:", 1)[1].strip()
-        if "Error Message" in body:
-            inside = True
-        elif body.startswith("See https://petsc.org"):
-            break
-        elif inside and body:
-            lines.append(body)
-    return ": ".join(lines) or (text.strip().splitlines()[-1] if text.strip() else "")
-
-
 def launch(scene, config, output, frames=True):
-    """One hycloth process; returns (exit code, error message). Without frames only the first
-    and the last step are written (a timing repeat: the output is not timed, but it costs)."""
+    """One hycloth process; returns (exit code, error message: PETSc's on one line). Without
+    frames only the first and the last step are written (a timing repeat: the output is not
+    timed, but it costs)."""
     steps = steps_per(scene.duration, config.dt)
-    args = [str(executable), *scene.args(), "-hc_integrator", config.integrator, "-hc_dt", repr(config.dt),
+    args = [*scene.args(), "-hc_integrator", config.integrator, "-hc_dt", repr(config.dt),
             "-hc_steps", str(steps), "-hc_output_every", str(steps_per(FRAME, config.dt) if frames else steps),
             "-hc_output", str(output), "-hc_ksp_fail", "warn", "-hc_blowup_factor", str(BLOWUP_FACTOR),
             *[str(a) for a in config.solver]]
+    env = {**{k: v for k, v in SINGLETON.items() if k not in os.environ}, **environment}
     try:
-        proc = subprocess.run(args, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=RUN_TIMEOUT)
+        result = runs.run(args, ranks=None, exe=executable, timeout=RUN_TIMEOUT, env=env)
     except subprocess.TimeoutExpired:
         return -1, f"timed out after {RUN_TIMEOUT} s"
-    return proc.returncode, "" if proc.returncode == 0 else error_line(proc.stderr + proc.stdout)
+    return result.returncode, "" if result.ok else runs.petsc_error_line(result.stderr + result.stdout)
 
 
 def read(path, ok, message, steps, dt):
-    with hycloth.open(path, allow_incomplete=True) as r:
+    with open_results(path, allow_incomplete=True) as r:
         stats = r.stats
         mesh = r.mesh
         free = max(1, r.particles - len(mesh.pinned))
@@ -231,3 +218,108 @@ def slope(dts, errors):
     """Least-squares slope of log(error) against log(dt): the measured order."""
     x, y = np.log(np.asarray(dts, float)), np.log(np.asarray(errors, float))
     return float(np.polyfit(x, y, 1)[0])
+
+
+# -- the plans: which runs a study makes
+
+# Every step the study uses divides the frame interval (0.02 s), largest first
+CANDIDATE_DTS = [2e-2, 1e-2, 5e-3, 4e-3, 2.5e-3, 2e-3, 1e-3, 5e-4, 4e-4, 2.5e-4, 2e-4, 1e-4, 5e-5, 4e-5,
+                 2.5e-5, 2e-5, 1e-5, 5e-6]
+
+
+def sor_sweeps(k, omega):
+    """The paper's fixed work: k Richardson+SOR sweeps, no residual norm computed."""
+    return ["-ksp_norm_type", "none", "-ksp_max_it", k, "-pc_sor_omega", omega]
+
+
+@dataclass
+class Plan:
+    """Which runs a study makes (the default, --quick, --tiny and --large differ only here)."""
+    scenes: list
+    reference_dt: float
+    explicit_dts: list             # ascending: the sweep stops at the first unstable one
+    rk4_dts: list
+    implicit_dts: list
+    cg_rtols: list
+    sor_dt: float                  # the step of the full sweeps x omega grid
+    sweeps: list
+    omegas: list
+    side_dts: list                 # other steps, with fewer sweeps and omegas
+    side_sweeps: list
+    side_omegas: list
+    repeats: int
+    fig2_sizes: list
+    fig2_frames: dict              # grid side -> frames timed
+    order_scene: Scene
+    order_dts: dict                # method -> steps
+    order_reference_dt: float
+    candidate_dts: list = field(default_factory=lambda: list(CANDIDATE_DTS))
+
+
+def scene(name, duration, *overrides):
+    return Scene(name, f"meshes/{name}.yaml", duration, list(overrides))
+
+
+def default_plan(args):
+    sizes = [10, 32, 64] + ([128] if args.large else [])
+    frames = {10: 100, 32: 50, 64: 20, 128: 10}
+    return Plan(
+        scenes=[scene("pendulum", 1.0), scene("drape_32x32", 0.5), scene("flag", 1.0), scene("flag_hem", 1.0)],
+        reference_dt=1.25e-5, explicit_dts=[1e-4, 2.5e-4, 5e-4, 1e-3, 2e-3], rk4_dts=[2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3],
+        implicit_dts=[1e-3, 5e-3, 2e-2], cg_rtols=[1e-2, 1e-4, 1e-6],
+        sor_dt=5e-3, sweeps=[1, 2, 4, 8, 16, 32], omegas=[1.0, 1.3, 1.6, 1.9],
+        side_dts=[1e-3, 2e-2], side_sweeps=[1, 4, 16], side_omegas=[1.0],
+        repeats=args.repeats or 3, fig2_sizes=sizes, fig2_frames=frames,
+        order_scene=Scene("pendulum_smooth", "meshes/pendulum.yaml", 0.5, ["-hc_kc", 400]),
+        order_dts={"explicit": [4e-4, 2e-4, 1e-4, 5e-5], "rk4": [1e-3, 5e-4, 2.5e-4],
+                   "implicit": [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5], "hybrid": [2e-3, 1e-3, 5e-4, 2.5e-4]},
+        order_reference_dt=1e-5)
+
+
+def quick_plan(args):
+    p = default_plan(args)
+    p.scenes = [scene("pendulum", 1.0), scene("flag_hem", 0.5)]
+    p.explicit_dts, p.rk4_dts = [2.5e-4, 5e-4, 1e-3], [5e-4, 1e-3, 2e-3]
+    p.implicit_dts, p.cg_rtols = [5e-3, 2e-2], [1e-2, 1e-6]
+    p.sweeps, p.omegas = [1, 4, 16], [1.0, 1.6]
+    p.side_dts, p.side_sweeps, p.side_omegas = [2e-2], [4], [1.0]
+    p.repeats = args.repeats or 1
+    p.fig2_sizes, p.fig2_frames = [10, 32], {10: 100, 32: 10}
+    p.order_scene.duration = 0.2
+    p.order_dts = {"explicit": [2e-4, 1e-4, 5e-5], "rk4": [1e-3, 5e-4, 2.5e-4],
+                   "implicit": [1e-3, 5e-4, 2.5e-4], "hybrid": [1e-3, 5e-4, 2.5e-4]}
+    return p
+
+
+def tiny_plan(args):
+    """A few seconds of runs on a 5x5 pendulum: the test suite's check of the machinery."""
+    tiny = Scene("pendulum", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5])
+    return Plan(scenes=[tiny], reference_dt=1e-4, explicit_dts=[2.5e-4, 5e-4], rk4_dts=[1e-3], implicit_dts=[5e-3],
+                cg_rtols=[1e-6], sor_dt=5e-3, sweeps=[2], omegas=[1.0], side_dts=[], side_sweeps=[], side_omegas=[],
+                repeats=1, fig2_sizes=[5], fig2_frames={5: 5},
+                order_scene=Scene("pendulum_smooth", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5, "-hc_kc", 400]),
+                order_dts={"explicit": [2e-4, 1e-4], "rk4": [1e-3, 5e-4], "implicit": [1e-3, 5e-4], "hybrid": [1e-3, 5e-4]},
+                order_reference_dt=5e-5)
+
+
+# the paper's SOR, measured as it is: a solve it cannot converge is counted, not taken on by CG
+SOR_ALONE = ["-hc_ksp_fallback", "none"]
+
+
+def sweep_configs(plan):
+    """The configurations of the sweep but explicit and rk4 (those stop at their stability limit)."""
+    configs = []
+    for dt in plan.implicit_dts:
+        configs += [Config("implicit+CG", "implicit", dt, ["-ksp_rtol", r], {"rtol": r}) for r in plan.cg_rtols]
+    for dt, sweeps, omegas in [(plan.sor_dt, plan.sweeps, plan.omegas)] + [(d, plan.side_sweeps, plan.side_omegas) for d in plan.side_dts]:
+        configs += [Config("hybrid+SOR sweeps", "hybrid", dt, sor_sweeps(k, w), {"sweeps": k, "omega": w})
+                    for k in sweeps for w in omegas]
+    for dt in plan.implicit_dts:
+        configs.append(Config("hybrid+SOR rtol", "hybrid", dt, SOR_ALONE + ["-ksp_rtol", 1e-6], {"rtol": 1e-6}))
+        configs.append(Config("hybrid+CG", "hybrid", dt, ["-ksp_type", "cg", "-ksp_rtol", 1e-6], {"rtol": 1e-6}))
+    return configs
+
+
+FIG2_METHODS = [Config("rk4", "rk4", 0), Config("explicit", "explicit", 0), Config("implicit+CG", "implicit", 0),
+                Config("hybrid+SOR rtol", "hybrid", 0, SOR_ALONE, {"rtol": 1e-6}),
+                Config("hybrid+SOR sweeps", "hybrid", 0, sor_sweeps(4, 1.0), {"sweeps": 4, "omega": 1.0})]

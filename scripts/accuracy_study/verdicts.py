@@ -3,8 +3,9 @@ answer's wording chosen by the numbers it quotes (so a rerun that measures other
 import math
 from collections import defaultdict
 
-from accuracy_runs import slope
-from accuracy_tables import METHOD_ORDER, best_choice, by, e, equal_accuracy, finite, g, good, knobs, pct
+from hycloth.accuracy import slope
+
+from .tables import METHOD_ORDER, best_choice, by, e, equal_accuracy, finite, g, good, knobs, pct
 
 THEORY = {"explicit": 1, "implicit": 1, "hybrid": 1, "rk4": 4}
 

@@ -1,8 +1,8 @@
-"""Row selection and Markdown tables for docs/accuracy.md (scripts/accuracy_report.py): which
+"""Row selection and Markdown tables for docs/accuracy.md (report.py): which
 runs are good, their Pareto front, the cheapest run to an error bound, and the tables."""
 import math
 
-from accuracy_runs import FRAME
+from hycloth.accuracy import FRAME
 
 METHOD_ORDER = ["explicit", "rk4", "implicit+CG", "hybrid+SOR sweeps", "hybrid+SOR rtol", "hybrid+CG"]
 MARKERS = dict(zip(METHOD_ORDER, "os^vDP"))

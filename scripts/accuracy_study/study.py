@@ -15,109 +15,12 @@ import math
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from accuracy_runs import FRAME, REPO, Config, Scene, energy_error, more_repeats, position_error, run, snapshot_build
-import accuracy_report
+from hycloth.accuracy import (FIG2_METHODS, FRAME, REPO, Config, Scene, default_plan, energy_error, more_repeats, position_error,
+                              quick_plan, run, snapshot_build, sweep_configs, tiny_plan)
 
-# Every step the study uses divides the frame interval (0.02 s), largest first
-CANDIDATE_DTS = [2e-2, 1e-2, 5e-3, 4e-3, 2.5e-3, 2e-3, 1e-3, 5e-4, 4e-4, 2.5e-4, 2e-4, 1e-4, 5e-5, 4e-5,
-                 2.5e-5, 2e-5, 1e-5, 5e-6]
-
-
-def sor_sweeps(k, omega):
-    """The paper's fixed work: k Richardson+SOR sweeps, no residual norm computed."""
-    return ["-ksp_norm_type", "none", "-ksp_max_it", k, "-pc_sor_omega", omega]
-
-
-@dataclass
-class Plan:
-    """Which runs a study makes (the default, --quick, --tiny and --large differ only here)."""
-    scenes: list
-    reference_dt: float
-    explicit_dts: list             # ascending: the sweep stops at the first unstable one
-    rk4_dts: list
-    implicit_dts: list
-    cg_rtols: list
-    sor_dt: float                  # the step of the full sweeps x omega grid
-    sweeps: list
-    omegas: list
-    side_dts: list                 # other steps, with fewer sweeps and omegas
-    side_sweeps: list
-    side_omegas: list
-    repeats: int
-    fig2_sizes: list
-    fig2_frames: dict              # grid side -> frames timed
-    order_scene: Scene
-    order_dts: dict                # method -> steps
-    order_reference_dt: float
-    candidate_dts: list = field(default_factory=lambda: list(CANDIDATE_DTS))
-
-
-def scene(name, duration, *overrides):
-    return Scene(name, f"meshes/{name}.yaml", duration, list(overrides))
-
-
-def default_plan(args):
-    sizes = [10, 32, 64] + ([128] if args.large else [])
-    frames = {10: 100, 32: 50, 64: 20, 128: 10}
-    return Plan(
-        scenes=[scene("pendulum", 1.0), scene("drape_32x32", 0.5), scene("flag", 1.0), scene("flag_hem", 1.0)],
-        reference_dt=1.25e-5, explicit_dts=[1e-4, 2.5e-4, 5e-4, 1e-3, 2e-3], rk4_dts=[2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3],
-        implicit_dts=[1e-3, 5e-3, 2e-2], cg_rtols=[1e-2, 1e-4, 1e-6],
-        sor_dt=5e-3, sweeps=[1, 2, 4, 8, 16, 32], omegas=[1.0, 1.3, 1.6, 1.9],
-        side_dts=[1e-3, 2e-2], side_sweeps=[1, 4, 16], side_omegas=[1.0],
-        repeats=args.repeats or 3, fig2_sizes=sizes, fig2_frames=frames,
-        order_scene=Scene("pendulum_smooth", "meshes/pendulum.yaml", 0.5, ["-hc_kc", 400]),
-        order_dts={"explicit": [4e-4, 2e-4, 1e-4, 5e-5], "rk4": [1e-3, 5e-4, 2.5e-4],
-                   "implicit": [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5], "hybrid": [2e-3, 1e-3, 5e-4, 2.5e-4]},
-        order_reference_dt=1e-5)
-
-
-def quick_plan(args):
-    p = default_plan(args)
-    p.scenes = [scene("pendulum", 1.0), scene("flag_hem", 0.5)]
-    p.explicit_dts, p.rk4_dts = [2.5e-4, 5e-4, 1e-3], [5e-4, 1e-3, 2e-3]
-    p.implicit_dts, p.cg_rtols = [5e-3, 2e-2], [1e-2, 1e-6]
-    p.sweeps, p.omegas = [1, 4, 16], [1.0, 1.6]
-    p.side_dts, p.side_sweeps, p.side_omegas = [2e-2], [4], [1.0]
-    p.repeats = args.repeats or 1
-    p.fig2_sizes, p.fig2_frames = [10, 32], {10: 100, 32: 10}
-    p.order_scene.duration = 0.2
-    p.order_dts = {"explicit": [2e-4, 1e-4, 5e-5], "rk4": [1e-3, 5e-4, 2.5e-4],
-                   "implicit": [1e-3, 5e-4, 2.5e-4], "hybrid": [1e-3, 5e-4, 2.5e-4]}
-    return p
-
-
-def tiny_plan(args):
-    """A few seconds of runs on a 5x5 pendulum: the test suite's check of the machinery."""
-    tiny = Scene("pendulum", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5])
-    return Plan(scenes=[tiny], reference_dt=1e-4, explicit_dts=[2.5e-4, 5e-4], rk4_dts=[1e-3], implicit_dts=[5e-3],
-                cg_rtols=[1e-6], sor_dt=5e-3, sweeps=[2], omegas=[1.0], side_dts=[], side_sweeps=[], side_omegas=[],
-                repeats=1, fig2_sizes=[5], fig2_frames={5: 5},
-                order_scene=Scene("pendulum_smooth", "meshes/pendulum.yaml", 0.1, ["-hc_nx", 5, "-hc_ny", 5, "-hc_kc", 400]),
-                order_dts={"explicit": [2e-4, 1e-4], "rk4": [1e-3, 5e-4], "implicit": [1e-3, 5e-4], "hybrid": [1e-3, 5e-4]},
-                order_reference_dt=5e-5)
-
-
-# the paper's SOR, measured as it is: a solve it cannot converge is counted, not taken on by CG
-SOR_ALONE = ["-hc_ksp_fallback", "none"]
-
-
-def sweep_configs(plan):
-    """The configurations of the sweep but explicit and rk4 (those stop at their stability limit)."""
-    configs = []
-    for dt in plan.implicit_dts:
-        configs += [Config("implicit+CG", "implicit", dt, ["-ksp_rtol", r], {"rtol": r}) for r in plan.cg_rtols]
-    for dt, sweeps, omegas in [(plan.sor_dt, plan.sweeps, plan.omegas)] + [(d, plan.side_sweeps, plan.side_omegas) for d in plan.side_dts]:
-        configs += [Config("hybrid+SOR sweeps", "hybrid", dt, sor_sweeps(k, w), {"sweeps": k, "omega": w})
-                    for k in sweeps for w in omegas]
-    for dt in plan.implicit_dts:
-        configs.append(Config("hybrid+SOR rtol", "hybrid", dt, SOR_ALONE + ["-ksp_rtol", 1e-6], {"rtol": 1e-6}))
-        configs.append(Config("hybrid+CG", "hybrid", dt, ["-ksp_type", "cg", "-ksp_rtol", 1e-6], {"rtol": 1e-6}))
-    return configs
-
+from . import report
 
 STARTED = time.time()
 
@@ -170,11 +73,6 @@ def sweep_study(plan, work):
         for config in sweep_configs(plan):
             rows.append(row("sweep", sc, config, run(sc, config, work, plan.repeats), reference))
     return rows
-
-
-FIG2_METHODS = [Config("rk4", "rk4", 0), Config("explicit", "explicit", 0), Config("implicit+CG", "implicit", 0),
-                Config("hybrid+SOR rtol", "hybrid", 0, SOR_ALONE, {"rtol": 1e-6}),
-                Config("hybrid+SOR sweeps", "hybrid", 0, sor_sweeps(4, 1.0), {"sweeps": 4, "omega": 1.0})]
 
 
 def largest_stable(sc, method, work, repeats, candidate_dts, n):
@@ -247,7 +145,7 @@ def write_csv(rows, path):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="scripts/accuracy", description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a short version (two scenes, fewer runs, 1 repeat): under 3 minutes")
     p.add_argument("--tiny", action="store_true", help="a few seconds on a 5x5 cloth: the test suite's check of the machinery")
     p.add_argument("--large", action="store_true", help="Fig. 2 at 128x128 too (10 frames; about 8 minutes more)")
@@ -268,7 +166,7 @@ def main(argv=None):
             rows = sweep_study(plan, work) + fig2_study(plan, work) + orders_study(plan, work)
         args.out.mkdir(parents=True, exist_ok=True)
         write_csv(rows, csv_path)
-    accuracy_report.write(args.out, rows, plan, command=command.replace(" --report-only", ""), mode=mode)
+    report.write(args.out, rows, plan, command=command.replace(" --report-only", ""), mode=mode)
     print(f"wrote {csv_path} ({len(rows)} runs) and {args.out / 'accuracy.md'}; "
           f"the runs took {max(r['elapsed_minutes'] for r in rows):.1f} minutes")
 

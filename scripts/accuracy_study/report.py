@@ -1,13 +1,14 @@
-"""docs/accuracy.md and its plots from the rows of scripts/accuracy.py (or of its CSV): every
+"""docs/accuracy.md and its plots from the rows of study.py (or of its CSV): every
 number on the page is computed here or in the modules it calls, none typed by hand."""
 import math
 from collections import defaultdict
 
-from accuracy_plots import plot_fig2, plot_omega, plot_orders, plot_pareto
-from accuracy_runs import BLOWUP_FACTOR, FRAME, slope
-from accuracy_tables import (best_choice_table, by, e, fig2_table, good, method_summary, omega_table, pareto, pct,
-                             reference_table, run_table)
-from accuracy_verdicts import reading, verdicts
+from hycloth.accuracy import BLOWUP_FACTOR, FRAME, slope
+
+from .plots import plot_fig2, plot_omega, plot_orders, plot_pareto
+from .tables import (best_choice_table, by, e, fig2_table, good, method_summary, omega_table, pareto, pct,
+                     reference_table, run_table)
+from .verdicts import reading, verdicts
 
 
 def references_of(rows):
