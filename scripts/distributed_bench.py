@@ -2,17 +2,15 @@
 ghost forces redundant vs reverse scatter-add; a system over the implicit rows only vs every free
 particle; one global KSP vs local subregion solves. Writes docs/distributed_bench.md."""
 import argparse
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import h5py
+from hycloth import runs
 
 REPO = Path(__file__).resolve().parent.parent
-HYCLOTH = REPO / "build" / "hycloth"
 EVENTS = ["ClothForces", "ClothGhostExch", "ClothAssembly", "ClothSolve", "ClothStep"]
 
 
@@ -21,17 +19,13 @@ def run(work, name, ranks, args, repeats):
     best = None
     for k in range(repeats):
         out, log = work / f"{name}{k}.h5", work / f"{name}{k}.py"
-        subprocess.run(["mpiexec", "-n", str(ranks), str(HYCLOTH), "-hc_output", str(out), "-log_view", f":{log}:ascii_info_detail"] + args,
-                       check=True, stdout=subprocess.DEVNULL, cwd=work)
+        result = runs.run(args, ranks, cwd=work, output=out, log_view=log, timeout=None, check=True)
         with h5py.File(out, "r") as f:
             s = f["stats"][:]
-        scope = {}
-        exec(log.read_text(), scope)
-        stage = scope["Stages"]["Cloth steps"]  # every step but the first
         row = {"s_per_step": statistics.median(s["wall_seconds"][1:]), "implicit": s["implicit_particles"].mean(),
                "subregions": s["subregions"].mean(), "crossing": s["crossing_subregions"].mean(), "its": s["ksp_iterations"][1:].mean()}
-        for e in EVENTS:
-            row[e] = max(stage[e][r]["time"] for r in range(ranks)) if e in stage else 0.0
+        for e in EVENTS:  # the stage "Cloth steps": every step but the first; the slowest rank
+            row[e] = result.log_view.time(e, "Cloth steps")
         if best is None or row["s_per_step"] < best["s_per_step"]:
             best = row
     return best
@@ -44,8 +38,6 @@ def main():
     p.add_argument("--repeats", type=int, default=3, help="runs of each configuration; the fastest is kept")
     p.add_argument("--out", type=Path, default=REPO / "docs" / "distributed_bench.md")
     a = p.parse_args()
-    for k, v in (("OMPI_ALLOW_RUN_AS_ROOT", "1"), ("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"), ("OMPI_MCA_rmaps_base_oversubscribe", "1")):
-        os.environ.setdefault(k, v)
     n = a.grid
     # 1 cm spacing, 5 kg/m^2 at 0.6 ms: the hybrid keeps 1-2% of the particles implicit, in 10-20 subregions
     base = ["-hc_nx", str(n), "-hc_ny", str(n), "-hc_width", str(0.01 * (n - 1)), "-hc_height", str(0.01 * (n - 1)),

@@ -9,17 +9,15 @@ Writes docs/scaling.csv, docs/scaling.png and docs/scaling.md.
 """
 import argparse
 import csv
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import h5py
+from hycloth import runs
 
 REPO = Path(__file__).resolve().parent.parent
-HYCLOTH = REPO / "build" / "hycloth"
 DOCS = REPO / "docs"
 EVENTS = ["ClothForces", "ClothCriterion", "ClothSubregions", "ClothAssembly", "ClothSolve", "ClothGhostExch", "ClothOutput"]
 METHODS = {"implicit+CG": ["-hc_integrator", "implicit"], "hybrid+SOR": ["-hc_integrator", "hybrid"]}
@@ -29,11 +27,9 @@ def run(n, ranks, method, steps, work):
     tag = f"{method}-{n}-{ranks}".replace("+", "_")
     out, log = work / f"{tag}.h5", work / f"{tag}.py"
     spacing = 0.01
-    cmd = ["mpiexec", "-n", str(ranks), str(HYCLOTH), "-hc_nx", str(n), "-hc_ny", str(n),
-           "-hc_width", str(spacing * (n - 1)), "-hc_height", str(spacing * (n - 1)), "-hc_dt", "2e-4",
-           "-hc_steps", str(steps), "-hc_output", str(out), "-hc_output_every", str(steps),
-           "-hc_ksp_fail", "warn", "-log_view", f":{log}:ascii_info_detail"] + METHODS[method]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=work)
+    args = ["-hc_nx", n, "-hc_ny", n, "-hc_width", spacing * (n - 1), "-hc_height", spacing * (n - 1), "-hc_dt", "2e-4",
+            "-hc_steps", steps, "-hc_output_every", steps, "-hc_ksp_fail", "warn"] + METHODS[method]
+    result = runs.run(args, ranks, cwd=work, output=out, log_view=log, timeout=None, check=True)
     with h5py.File(out, "r") as f:
         s = f["stats"][:]
         row = {"particles": n * n, "grid": n, "ranks": ranks, "method": method, "steps": steps,
@@ -41,11 +37,8 @@ def run(n, ranks, method, steps, work):
                "implicit_fraction": float(s["implicit_particles"].mean() / (n * n)),
                "ksp_iterations": float(s["ksp_iterations"][1:].mean()),
                "seconds_per_step": statistics.median(s["wall_seconds"][1:])}
-    scope = {}
-    exec(log.read_text(), scope)  # PETSc writes its log as Python assignments
-    stage = scope["Stages"]["Cloth steps"]  # every step but the first
-    for e in EVENTS + ["ClothStep"]:
-        row[e] = max(stage[e][r]["time"] for r in range(ranks)) / (steps - 1) if e in stage else 0.0
+    for e in EVENTS + ["ClothStep"]:  # the stage "Cloth steps": every step but the first; the slowest rank
+        row[e] = result.log_view.time(e, "Cloth steps") / (steps - 1)
     out.unlink()
     print(f"{method:12} {n:5}^2 on {ranks} rank(s): {row['seconds_per_step']:.4f} s/step, "
           f"implicit {100 * row['implicit_fraction']:.1f}%, KSP {row['ksp_iterations']:.1f}", flush=True)
@@ -149,9 +142,6 @@ def main():
     args = p.parse_args()
     if args.quick:
         args.strong, args.weak_per_rank = 200, 10000
-    os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
-    os.environ.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-    os.environ.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)

@@ -11,10 +11,10 @@ from pathlib import Path
 import h5py
 
 import hycloth
+from hycloth import runs
 
 REPO = Path(__file__).resolve().parent.parent
-HYCLOTH = REPO / "build" / "hycloth"
-PYTHON = REPO / "build" / "venv" / "bin" / "python"
+PYTHON = runs.PYTHON
 # the paper's scenes first, then ours; the default scene is meshes/hanging.yaml
 ORDER = ["pendulum", "drape_25x9", "drape_32x32", "flag", "tablecloth", "flag_hem", "sphere_drape", "hanging"]
 
@@ -45,7 +45,7 @@ def main():
     for scene in scenes:
         out = args.work / f"{scene.stem}.h5"
         start = time.perf_counter()
-        subprocess.run([str(HYCLOTH), "-options_file_yaml", str(scene), "-hc_output", str(out)], check=True, stdout=subprocess.DEVNULL, cwd=args.work)
+        runs.run(["-options_file_yaml", scene], ranks=None, cwd=args.work, output=out, timeout=None, check=True)
         wall = time.perf_counter() - start
         coloring = "implicit" if scene.stem in ("flag", "pendulum", "flag_hem") else "strain"
         png = images / f"{scene.stem}.png"

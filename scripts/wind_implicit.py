@@ -1,25 +1,24 @@
 """What the wind's implicit velocity Jacobian (-hc_wind_implicit) buys at large steps: the flag
 scene at growing time steps and two wind strengths, with the wind explicit and implicit, side by
 side in one run (a benchmark, not a test). Writes docs/wind_implicit.md."""
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import h5py
 import numpy as np
+from hycloth import runs
 
 REPO = Path(__file__).resolve().parent.parent
-HYCLOTH = REPO / "build" / "hycloth"
 
 
 def run(work, dt, coefficient, implicit):
     out = work / "flag.h5"
     steps = int(round(2.0 / dt))  # 2 s of flapping
-    args = [str(HYCLOTH), "-options_file_yaml", str(REPO / "meshes" / "flag.yaml"), "-hc_dt", str(dt), "-hc_steps", str(steps),
-            "-hc_output_every", str(max(1, steps // 25)), "-hc_output", str(out), "-hc_wind_coefficient", str(coefficient),
+    args = ["-options_file_yaml", REPO / "meshes" / "flag.yaml", "-hc_dt", dt, "-hc_steps", steps,
+            "-hc_output_every", max(1, steps // 25), "-hc_output", out, "-hc_wind_coefficient", coefficient,
             "-hc_wind_implicit", "true" if implicit else "false", "-hc_ksp_fail", "warn", "-hc_integrator", "implicit"]
-    proc = subprocess.run(args, capture_output=True, text=True, cwd=work)
+    proc = runs.run(args, ranks=None, cwd=work, timeout=None)
     with h5py.File(out, "r") as f:
         s = f["stats"][:]
         done = len(s)
