@@ -2,15 +2,13 @@
 each path of the step, end 100 steps where the code before the architecture change (issue 12)
 ended them, to 1e-12 relative (tests/reference/: the cases, how the reference was made, and the
 stored positions and velocities). A case that failed then (explicit blow-ups) must fail alike."""
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "reference"))
-from cases import cases  # noqa: E402
-from make_reference import run_case  # noqa: E402
+from reference.cases import cases
+from reference.make_reference import run_case
 
 REFERENCE = np.load(Path(__file__).resolve().parent / "reference" / "trajectories.npz")
 CASES = cases()
