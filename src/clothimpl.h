@@ -80,6 +80,8 @@ typedef struct {
   PetscInt  checkpoint_every;
   char      restart[PETSC_MAX_PATH_LEN]; /* -hc_restart: empty for a fresh start */
   PetscInt  restart_step;                /* the step it resumed from, -1 for none */
+  char     *settings;                    /* the value of every option read, "key value" lines (options.c), kept in checkpoints */
+  char      resumed[1024];               /* what a restart changed that may change (io/resume.c), recorded in the output */
   PetscBool monitor, view, test_jacobian;
   PetscBool progress; /* the progress line on rank 0's stdout */
 } ClothRunOptions;
@@ -230,5 +232,11 @@ PETSC_INTERN PetscErrorCode ClothOptionsRecordKey(const char[]);
 PETSC_INTERN PetscErrorCode ClothOptionsRequire(PetscBool, const char[], ...);
 PETSC_INTERN PetscErrorCode ClothOptionsCheck(MPI_Comm);
 PETSC_INTERN PetscErrorCode ClothOptionsKnownKeys(PetscInt *, const char *const **);
+PETSC_INTERN PetscErrorCode ClothOptionsFList(PetscOptionItems *, const char[], const char[], const char[], PetscFunctionList, char[], size_t, PetscBool *);
+PETSC_INTERN PetscErrorCode ClothOptionsRecordValue(const char[], const char[], ...);
+PETSC_INTERN PetscErrorCode ClothOptionsForgetValues(void);
+PETSC_INTERN PetscErrorCode ClothOptionsValues(char **);
+PETSC_INTERN void           ClothOptionsForgetOrigins(void);
+PETSC_INTERN void           ClothOptionsRecordOrigin(const char[], const char[], const char[]);
 
 #endif

@@ -395,4 +395,4 @@ def test_bad_option_with_a_mesh(tmp_path, case):
 
 def test_mesh_option_needs_a_file_name(tmp_path):
     message = failing_run(tmp_path, ["-hc_mesh"])
-    assert any("-hc_mesh needs a file name" in m for m in message), "\n".join(message)
+    assert any("-hc_mesh needs a value" in m for m in message), "\n".join(message)

@@ -13,7 +13,7 @@ import pytest
 
 from hycloth import runs
 
-from conftest import kill_run, petsc_error_message, run_hycloth
+from conftest import h5_str, kill_run, petsc_error_message, run_hycloth
 
 # A scene where every part of the state matters: gusting wind (a function of time), pins moving
 # through the air, a floor to land on
@@ -163,6 +163,16 @@ BAD_RESTARTS = {
     "another run's output": (["-hc_restart", "ck.h5", "-hc_output", "other.h5"], ["-hc_output other.h5", "does not hold step 20"]),
     "checkpoint between output steps": (["-hc_checkpoint", "ck2.h5", "-hc_checkpoint_every", 15], ["-hc_checkpoint_every 15", "-hc_output_every 10"]),
     "checkpoint onto the output": (["-hc_checkpoint", "out.h5"], ["-hc_checkpoint out.h5", "-hc_output"]),
+    # the model, the integrator and the output cadence are the checkpoint's: each named with both values
+    "another integrator, stiffer": (["-hc_restart", "ck.h5", "-hc_integrator", "implicit", "-hc_ks", 250],
+                                    ["-hc_restart ck.h5", "-hc_integrator hybrid there, implicit here", "-hc_ks 25 there, 250 here"]),
+    "another density": (["-hc_restart", "ck.h5", "-hc_density", 0.3], ["-hc_density 0.2 there, 0.3 here"]),
+    "other pins": (["-hc_restart", "ck.h5", "-hc_pins", "top"], ["-hc_pins top_left,top_right there, top here"]),
+    "other effects": (["-hc_restart", "ck.h5", "-hc_effects", "gravity,wind"], ["-hc_effects gravity,wind,plane there, gravity,wind here"]),
+    "another wind": (["-hc_restart", "ck.h5", "-hc_wind_velocity", "3,1,1"], ["-hc_wind_velocity 3,1,0 there, 3,1,1 here"]),
+    "another output cadence": (["-hc_restart", "ck.h5", "-hc_output_every", 5, "-hc_checkpoint_every", 5],
+                               ["-hc_output_every 10 there, 5 here"]),
+    "another newton": (["-hc_restart", "ck.h5", "-hc_newton_its", 3], ["-hc_newton_its 1 there, 3 here"]),
 }
 
 
@@ -180,3 +190,22 @@ def test_bad_restart_is_refused_and_touches_nothing(tmp_path, case, ranks):
     for part in expected:
         assert part in message, proc.stdout + proc.stderr
     assert {p.name: digest(p) for p in tmp_path.iterdir()} == before
+
+
+def test_what_a_restart_may_change_is_recorded(tmp_path):
+    """-hc_steps, how it solves and the rank count may change on restart; the output file says
+    what changed at which step (root attribute "resumed"), and "settings" holds the options the
+    file's run read."""
+    args = scene("hybrid")
+    run_hycloth(args + ["-hc_steps", 20, "-hc_output", "out.h5", "-hc_checkpoint", "ck.h5"], 1, tmp_path)
+    run_hycloth(args + ["-hc_steps", 30, "-hc_output", "out.h5", "-hc_checkpoint", "ck.h5", "-hc_restart", "ck.h5"], 1, tmp_path)
+    run_hycloth(args + ["-hc_steps", 40, "-hc_output", "out.h5", "-hc_checkpoint", "ck.h5", "-hc_restart", "ck.h5",
+                        "-hc_ksp_fallback", "none", "-ksp_rtol", 1e-10], 2, tmp_path)
+    with h5py.File(tmp_path / "out.h5", "r") as f:
+        assert f.attrs["complete"] == 1 and f.attrs["restarts"] == 2
+        assert h5_str(f.attrs["resumed"]).splitlines() == [
+            "step 20: -hc_steps 30 (was 20)",
+            "step 30: -hc_ksp_fallback none (was cg), -hc_steps 40 (was 30), ranks 2 (was 1)"]
+        settings = dict(line.split(" ", 1) for line in h5_str(f.attrs["settings"]).splitlines())
+        assert settings["hc_integrator"] == "hybrid" and settings["hc_effects"] == "gravity,wind,plane"
+        assert settings["hc_wind_velocity"] == "3,1,0" and settings["hc_dt"] == "0.002"

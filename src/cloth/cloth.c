@@ -102,7 +102,6 @@ static PetscErrorCode ShapeSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   PetscFunctionBegin;
   PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)",
                                shape->mesh_file, sizeof(shape->mesh_file), &set));
-  PetscCall(ClothOptionsRequire((PetscBool)(!set || shape->mesh_file[0]), "-hc_mesh needs a file name (a Wavefront OBJ file)"));
   /* read only with a mesh file, so that a scene giving it without one is told so (model/scene.c) */
   if (shape->mesh_file[0])
     PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_mesh_merge_tolerance",
@@ -202,7 +201,6 @@ static PetscErrorCode RunSetFromOptions(PetscOptionItems *PetscOptionsObject, Cl
   PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_checkpoint",
                                "Checkpoint file: the whole state, replaced atomically every -hc_checkpoint_every steps and at the end", run->checkpoint,
                                sizeof(run->checkpoint), &set));
-  PetscCall(ClothOptionsRequire((PetscBool)(!set || run->checkpoint[0]), "-hc_checkpoint needs a file name"));
   if (!run->checkpoint_every) run->checkpoint_every = run->output_every;
   PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_checkpoint_every", "Write the checkpoint every K steps (default: -hc_output_every)", 1,
                             &run->checkpoint_every, &checkpoint_every_set));
@@ -217,7 +215,6 @@ static PetscErrorCode RunSetFromOptions(PetscOptionItems *PetscOptionsObject, Cl
   }
   PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_restart", "Resume from this checkpoint file (written by -hc_checkpoint) with the run's own options",
                                run->restart, sizeof(run->restart), &set));
-  PetscCall(ClothOptionsRequire((PetscBool)(!set || run->restart[0]), "-hc_restart needs a file name (a checkpoint written by -hc_checkpoint)"));
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_monitor", "Print a line per output step", &run->monitor, NULL));
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_view", "Print the set-up", &run->view, NULL));
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_progress",
@@ -259,9 +256,10 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   PetscCall(ClothRegisterAll());
+  PetscCall(ClothOptionsForgetValues()); /* the values recorded are this set-up's only */
+  PetscCall(PetscStrncpy(type, ((PetscObject)cloth)->type_name, sizeof(type)));
   PetscObjectOptionsBegin((PetscObject)cloth);
-  PetscCall(ClothOptionsRecordKey("-hc_integrator"));
-  PetscCall(PetscOptionsFList("-hc_integrator", "Time integrator", "ClothSetType", ClothList, ((PetscObject)cloth)->type_name, type, sizeof(type), &set));
+  PetscCall(ClothOptionsFList(PetscOptionsObject, "-hc_integrator", "Time integrator", "ClothSetType", ClothList, type, sizeof(type), &set));
   if (set) PetscCall(ClothSetType(cloth, type));
   if (cloth->ops->setfromoptions) PetscCall(cloth->ops->setfromoptions(PetscOptionsObject, cloth));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_dt", "Time step h (s)", CLOTH_POSITIVE, &cloth->dt, NULL));
@@ -328,6 +326,10 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   /* rank 0 keeps the whole mesh for the output file */
   if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
   PetscCall(ClothInitialEnergies(cloth));
+  /* the options this set-up used, as a checkpoint keeps them and a restart compares them */
+  PetscCall(ClothOptionsRecordValue("-hc_integrator", "%s", ((PetscObject)cloth)->type_name));
+  PetscCall(PetscFree(cloth->run.settings));
+  PetscCall(ClothOptionsValues(&cloth->run.settings));
   if (cloth->run.restart[0]) PetscCall(ClothRestartRead(cloth));
   cloth->setupcalled = PETSC_TRUE;
   if (cloth->run.view) PetscCall(ClothView(cloth, PETSC_VIEWER_STDOUT_(comm)));
@@ -354,6 +356,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(PetscFree3(c->layout.input_of_global, c->mass, c->pinned));
   PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.region));
   PetscCall(PetscFree(c->pins.indices));
+  PetscCall(PetscFree(c->run.settings));
   PetscCall(VecDestroy(&c->X));
   PetscCall(VecDestroy(&c->V));
   PetscCall(VecDestroy(&c->F));

@@ -21,6 +21,20 @@ PetscErrorCode ClothEffectsRegisteredName(PetscInt k, const char **name)
   PetscFunctionReturn(0);
 }
 
+/* The effects the run has (the default included), as a restart compares them */
+static PetscErrorCode RecordEffects(char *names[], PetscInt n)
+{
+  char text[1024] = "";
+
+  PetscFunctionBegin;
+  for (PetscInt i = 0; i < n; i++) {
+    PetscCall(PetscStrlcat(text, i ? "," : "", sizeof(text)));
+    PetscCall(PetscStrlcat(text, names[i], sizeof(text)));
+  }
+  PetscCall(ClothOptionsRecordValue("-hc_effects", "%s", text));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsCreate(Cloth cloth)
 {
   char        *names[16];
@@ -43,6 +57,7 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
     PetscCall(PetscStrallocpy("gravity", &names[0]));
     n = 1;
   }
+  PetscCall(RecordEffects(names, n));
   for (PetscInt i = 0; i < n; i++) {
     PetscBool match = PETSC_FALSE, none;
     size_t    k;

@@ -45,6 +45,7 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "ranks", H5T_NATIVE_INT, &ranks));
   PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "integrator", ((PetscObject)cloth)->type_name));
+  PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "settings", cloth->run.settings));
   PetscCall(ClothH5WriteNatural(cloth, tmp, file, "position", cloth->X));
   PetscCall(ClothH5WriteNatural(cloth, tmp, file, "velocity", cloth->V));
   ClothH5Check(cloth, H5Fclose(file), tmp, "close the file");
@@ -72,6 +73,26 @@ static PetscErrorCode CheckCount(Cloth cloth, hid_t file, const char *name, Pets
   PetscCheck(theirs == mine, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
              "-hc_restart %s was written for another cloth: %s %" PetscInt_FMT ", this run has %" PetscInt_FMT " (give the options of the run that wrote it)",
              cloth->run.restart, name, theirs, mine);
+  PetscFunctionReturn(0);
+}
+
+/* The options of the run that wrote the checkpoint against this run's (io/resume.c); a checkpoint
+   written before options were recorded has none, and only its counts and -hc_dt are compared */
+static PetscErrorCode CheckSettings(Cloth cloth, hid_t file)
+{
+  const size_t len = 1 << 16;
+  char        *theirs, problem[4096];
+  int          ranks = 0;
+
+  PetscFunctionBegin;
+  if (H5Aexists(file, "settings") <= 0) PetscFunctionReturn(0);
+  PetscCall(PetscMalloc1(len, &theirs));
+  PetscCall(ClothH5ReadStringAttribute(cloth, file, "settings", theirs, len));
+  if (H5Aexists(file, "ranks") > 0) PetscCall(ClothH5ReadAttribute(cloth, cloth->run.restart, file, "ranks", H5T_NATIVE_INT, &ranks));
+  PetscCall(ClothResumeCompare(cloth, cloth->run.restart, theirs, ranks, problem, sizeof(problem)));
+  PetscCall(PetscFree(theirs));
+  if (problem[0]) H5Fclose(file); /* nothing of it is needed any more */
+  PetscCheck(!problem[0], PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "%s", problem);
   PetscFunctionReturn(0);
 }
 
@@ -108,6 +129,7 @@ PetscErrorCode ClothRestartRead(Cloth cloth)
   PetscCheck(step >= 0 && step < cloth->steps, comm, PETSC_ERR_USER_INPUT,
              "-hc_restart %s is at step %" PetscInt_FMT ", not before -hc_steps %" PetscInt_FMT ": nothing to run (raise -hc_steps to go on)", path, step,
              cloth->steps);
+  PetscCall(CheckSettings(cloth, file));
   PetscCall(ClothH5ReadAttribute(cloth, path, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "position", cloth->X));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "velocity", cloth->V));

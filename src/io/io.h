@@ -12,5 +12,6 @@ PETSC_INTERN PetscErrorCode ClothOutputClose(Cloth, PetscBool);
 
 PETSC_INTERN PetscErrorCode ClothCheckpointWrite(Cloth);
 PETSC_INTERN PetscErrorCode ClothRestartRead(Cloth);
+PETSC_INTERN PetscErrorCode ClothResumeCompare(Cloth, const char[], const char[], PetscMPIInt, char[], size_t);
 
 #endif

@@ -143,6 +143,25 @@ static hid_t StatsType(void)
   return type;
 }
 
+/* After a restart: a line "step S: what changed" per restart (io/resume.c says what may change) */
+static PetscErrorCode RecordResumed(Cloth cloth)
+{
+  const size_t len = 1 << 16;
+  char        *all;
+  size_t       at;
+
+  PetscFunctionBegin;
+  if (cloth->run.restart_step < 0) PetscFunctionReturn(0);
+  PetscCall(PetscMalloc1(len, &all));
+  PetscCall(ClothH5ReadStringAttribute(cloth, cloth->out->file, "resumed", all, len));
+  at = strlen(all);
+  PetscCall(PetscSNPrintf(all + at, len - at, "step %" PetscInt_FMT ": %s\n", cloth->run.restart_step,
+                          cloth->run.resumed[0] ? cloth->run.resumed : "no option changed"));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "resumed", all));
+  PetscCall(PetscFree(all));
+  PetscFunctionReturn(0);
+}
+
 /* -hc_restart, and -hc_output is already there: the file of the run being resumed. It must hold
    the checkpoint's step; the steps after it (written after the checkpoint, before the run stopped)
    and their stats rows are dropped, and the run goes on appending, so that the file ends up as
@@ -233,6 +252,7 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   if (H5Aexists(out->file, "restarts") > 0) PetscCall(ClothH5ReadAttribute(cloth, out->h5, out->file, "restarts", H5T_NATIVE_PETSCINT, &restarts));
   restarts++;
   PetscCall(ClothH5WriteAttribute(cloth, out->h5, out->file, "restarts", H5T_NATIVE_PETSCINT, &restarts));
+  PetscCall(RecordResumed(cloth));
   OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");
   PetscCall(WriteXDMF(cloth));
   PetscFunctionReturn(0);
@@ -292,11 +312,13 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   PetscCall(PetscOptionsGetAll(NULL, &options));
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "options", options));
   PetscCall(PetscFree(options));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "settings", cloth->run.settings));
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "format", OUTPUT_FORMAT));
   {
     const PetscInt first = PetscMax(0, cloth->run.restart_step);
 
     PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "first_step", H5T_NATIVE_PETSCINT, &first));
+    PetscCall(RecordResumed(cloth));
   }
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "partition", ClothPartitioners[cloth->layout.partitioner]));
   PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "edge_cut", H5T_NATIVE_PETSCINT, &cloth->layout.edge_cut));
