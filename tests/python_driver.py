@@ -56,7 +56,8 @@ def stepped(options, steps, every):
             out["ranges"] = [r for r, _ in pieces]
             out["assembled"] = np.concatenate([x for _, x in sorted(pieces, key=lambda p: p[0][0])])
         out["ksp_is_same_object"] = cloth.ksp is cloth.ksp
-    out["after_destroy_view_handle"] = view.handle  # destroy() nulls what it handed out
+    # a view kept past destroy() holds its own reference: the last state, still valid
+    out["after_destroy_view"] = (view.handle == view_handle, view.norm())
     return out
 
 

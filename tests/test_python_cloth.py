@@ -167,7 +167,7 @@ def test_positions_vec_is_the_live_state(session):
     assert stepped["view_global_size"] == 3 * 64
     assert sum(stepped["view_local_sizes"]) == 3 * 64 and len(stepped["view_local_sizes"]) == session.ranks
     assert stepped["ksp_is_same_object"]
-    assert stepped["after_destroy_view_handle"] == 0  # destroy() released it
+    assert stepped["after_destroy_view"] == (True, stepped["view_norm"])  # kept, still valid (test_python_lifetime.py)
 
 
 def test_python_pc_is_used_through_matrix_rebuilds_and_converges(session):

@@ -2,13 +2,13 @@
 """The C library's API, one call each, for hycloth.cloth.Cloth to build on.
 
 PETSc objects the library owns (the state vectors, the KSP, the matrix) come back as petsc4py
-objects that hold their own reference, so they stay valid as long as Python holds them; the
-caller destroys them when the cloth goes (petsc4py would otherwise defer it). PETSc itself is
-started by importing petsc4py: the library never calls PetscInitialize."""
+objects that hold their own reference (hand_out), so each stays a valid PETSc object as long as
+Python holds it, after the cloth is destroyed too: ClothDestroy only drops the cloth's reference.
+PETSc itself is started by importing petsc4py: the library never calls PetscInitialize."""
 
 from cpython.exc cimport PyErr_Occurred
 from petsc4py.PETSc cimport (MPI_Comm, PetscObject, PetscVec, PetscKSP, PetscMat, PetscViewer,
-                             Vec, KSP, Mat, GetComm)
+                             Object, Vec, KSP, Mat, GetComm)
 from petsc4py import PETSc
 
 cdef extern from "petsc.h" nogil:
@@ -105,11 +105,14 @@ cdef int CHKERR(PetscErrorCode ierr) except -1:
     raise Error(<int>ierr, message)
 
 
-cdef Vec borrowed_vec(PetscVec v):
-    """A petsc4py Vec on the library's Vec, holding its own reference"""
-    cdef Vec w = Vec()
-    w.vec = v
-    CHKERR(PetscObjectReference(<PetscObject>v))
+cdef Object hand_out(Object w, PetscObject o):
+    """`w`, an empty petsc4py object, set on the library's object `o` with a reference of its own,
+    which w's deallocation (or w.destroy()) gives back: the one way this module hands out an object
+    the library keeps, so none can dangle when the library destroys or replaces its own."""
+    if o == NULL:
+        raise RuntimeError("the library handed out no object")  # a null petsc4py object would crash
+    CHKERR(PetscObjectReference(o))
+    w.obj[0] = o
     return w
 
 
@@ -153,11 +156,15 @@ def read_yaml_options(path, comm=None):
 
 
 cdef class ClothHandle:
-    """One C Cloth object. Every method is one library call."""
+    """One C Cloth object. Every method is one library call. Once destroyed, or once its set-up
+    has failed (ClothSetUp leaves a half-built cloth: running it again would rebuild over it),
+    every method but destroy() raises RuntimeError instead of calling the library."""
     cdef CCloth cloth
+    cdef object _failed  # the set-up's error, or None
 
     def __cinit__(self):
         self.cloth = NULL
+        self._failed = None
 
     def create(self, comm):
         cdef MPI_Comm ccomm = GetComm(comm, <MPI_Comm>NULL)
@@ -167,18 +174,30 @@ cdef class ClothHandle:
 
     cdef CCloth live(self) except NULL:
         if self.cloth == NULL:
-            raise RuntimeError("the cloth has been destroyed")
+            raise RuntimeError("the hycloth.Cloth has been destroyed: make a new one")
+        if self._failed is not None:
+            raise RuntimeError(f"the hycloth.Cloth's set-up failed ({self._failed}): destroy() it and make a new one")
         return self.cloth
 
     @property
     def alive(self):
         return self.cloth != NULL
 
+    @property
+    def failed(self):
+        """The exception ClothSetUp raised, or None"""
+        return self._failed
+
     def set_from_options(self):
         CHKERR(ClothSetFromOptions(self.live()))
 
     def set_up(self):
-        CHKERR(ClothSetUp(self.live()))
+        cdef CCloth c = self.live()
+        try:
+            CHKERR(ClothSetUp(c))
+        except BaseException as e:
+            self._failed = e
+            raise
 
     def step(self):
         CHKERR(ClothStep(self.live()))
@@ -225,34 +244,24 @@ cdef class ClothHandle:
     def ksp(self):
         cdef PetscKSP k = NULL
         CHKERR(ClothGetKSP(self.live(), &k))
-        if k == NULL:
-            return None
-        cdef KSP w = KSP()
-        w.ksp = k
-        CHKERR(PetscObjectReference(<PetscObject>k))
-        return w
+        return hand_out(KSP(), <PetscObject>k) if k != NULL else None
 
     def matrix(self):
         cdef PetscMat a = NULL
         CHKERR(ClothGetMatrix(self.live(), &a))
-        if a == NULL:
-            return None
-        cdef Mat w = Mat()
-        w.mat = a
-        CHKERR(PetscObjectReference(<PetscObject>a))
-        return w
+        return hand_out(Mat(), <PetscObject>a) if a != NULL else None
 
     def positions(self):
         cdef PetscVec v = NULL
         CHKERR(ClothGetPositions(self.live(), &v))
-        w = borrowed_vec(v)
+        w = hand_out(Vec(), <PetscObject>v)
         CHKERR(ClothRestorePositions(self.cloth, &v))
         return w
 
     def velocities(self):
         cdef PetscVec v = NULL
         CHKERR(ClothGetVelocities(self.live(), &v))
-        w = borrowed_vec(v)
+        w = hand_out(Vec(), <PetscObject>v)
         CHKERR(ClothRestoreVelocities(self.cloth, &v))
         return w
 

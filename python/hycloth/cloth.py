@@ -4,7 +4,6 @@ Collective: every rank of the cloth's communicator makes the same calls in the s
 with any PETSc object. PETSc starts when petsc4py is imported (call petsc4py.init(sys.argv)
 first to give it command-line options)."""
 import warnings
-import weakref
 
 from petsc4py import PETSc
 
@@ -29,9 +28,9 @@ class Cloth:
     def __init__(self, comm=None, options=None):
         self.comm = PETSc.COMM_WORLD if comm is None else comm
         self._handle = _bindings.ClothHandle()
-        # wrappers handed out (KSP, Mat, Vecs): destroy() releases them, so no reference to the
-        # library's objects outlives the cloth, and none waits in petsc4py's garbage
-        self._handed_out = {}  # id -> weakref (petsc4py objects are not hashable)
+        # the petsc4py objects handed out, one each, so that `cloth.ksp is cloth.ksp`; each holds a
+        # PETSc reference of its own (_bindings.hand_out), so one the caller keeps stays valid
+        # after destroy(), which only drops these
         self._ksp = self._x = self._v = self._matrix = None
         self._input_range = None
         self._options = ScopedOptions(options, self.comm)
@@ -68,14 +67,11 @@ class Cloth:
         self._handle.run()
 
     def destroy(self):
-        """Destroys the C cloth and every petsc4py object this Cloth handed out (KSP, Mat, Vecs
-        become null objects), and takes the Cloth's options out of the database. Collective.
-        Call it (or use `with Cloth(...) as cloth:`): petsc4py defers collection."""
-        for ref in self._handed_out.values():
-            obj = ref()
-            if obj is not None:
-                obj.destroy()
-        self._handed_out.clear()
+        """Destroys the C cloth and takes the Cloth's options out of the database. Collective;
+        a second call does nothing. A KSP, Mat or Vec handed out and still held stays a valid
+        PETSc object (it holds its own reference; the cloth no longer uses it) until it is
+        destroyed or collected. Every other method then raises RuntimeError. Call it (or use
+        `with Cloth(...) as cloth:`): petsc4py defers collection."""
         self._ksp = self._x = self._v = self._matrix = None
         if self._handle.alive:
             self._handle.destroy()
@@ -147,20 +143,21 @@ class Cloth:
         from the next step on. Sets the cloth up if it is not yet."""
         self.set_up()
         if self._ksp is None:
-            self._ksp = self._hand_out(self._handle.ksp())
+            self._ksp = self._handle.ksp()
         return self._ksp
 
     @property
     def matrix(self):
         """This step's system matrix (None before a step has put springs in it). A new Mat
-        whenever the set of implicit springs changes, so ask for it afresh each time."""
-        current = self._handle.matrix() if self._handle.alive else None
+        whenever the set of implicit springs changes, so ask for it afresh each time: an old one
+        kept stays valid, the old system, no longer the cloth's."""
+        current = self._handle.matrix()
         if current is None:
-            return None
-        if self._matrix is not None and self._matrix.handle == current.handle:
-            current.destroy()
+            self._matrix = None
+        elif self._matrix is None or self._matrix.handle != current.handle:
+            self._matrix = current  # (the old one held keeps its address from being reused)
         else:
-            self._matrix = self._hand_out(current)
+            current.destroy()  # a second reference to the one already handed out
         return self._matrix
 
     # -- the state
@@ -171,7 +168,7 @@ class Cloth:
         the library's own: no copy; a change is seen by the next step."""
         self.set_up()
         if self._x is None:
-            self._x = self._hand_out(self._handle.positions())
+            self._x = self._handle.positions()
         return self._x
 
     @property
@@ -179,7 +176,7 @@ class Cloth:
         """Velocities, as `positions`."""
         self.set_up()
         if self._v is None:
-            self._v = self._hand_out(self._handle.velocities())
+            self._v = self._handle.velocities()
         return self._v
 
     def get_positions(self, gather=False):
@@ -198,8 +195,8 @@ class Cloth:
     def input_range(self):
         """(first, last + 1): the particles, in input order, whose rows get_positions() gives
         this rank."""
+        self.set_up()  # (raises once destroyed)
         if self._input_range is None:
-            self.set_up()
             natural = self._handle.natural_positions()
             lo, hi = natural.getOwnershipRange()
             natural.destroy()
@@ -222,13 +219,9 @@ class Cloth:
         finally:
             natural.destroy()
 
-    def _hand_out(self, obj):
-        if obj is not None:
-            self._handed_out = {k: r for k, r in self._handed_out.items() if r() is not None}
-            self._handed_out[id(obj)] = weakref.ref(obj)
-        return obj
-
     def __repr__(self):
         if not self._handle.alive:
             return "<hycloth.Cloth (destroyed)>"
+        if self._handle.failed is not None:
+            return "<hycloth.Cloth (set-up failed)>"
         return f"<hycloth.Cloth {self.integrator}, step {self.step_number}, t = {self.time:g}>"
