@@ -60,6 +60,10 @@ PetscErrorCode ClothGetCounts(Cloth cloth, PetscInt *np, PetscInt counts[CLOTH_N
   PetscFunctionReturn(0);
 }
 
+/* The KSP, the matrix and the state Vecs below are the cloth's own, borrowed: a caller that keeps
+   one past ClothDestroy, or past the step that replaces the matrix, takes a reference of its own
+   (PetscObjectReference; the Python bindings always do). The KSP is NULL before ClothSetUp and
+   for the explicit integrators, the matrix until a step has implicit springs. */
 PetscErrorCode ClothGetKSP(Cloth cloth, KSP *ksp)
 {
   PetscFunctionBegin;
@@ -80,6 +84,7 @@ PetscErrorCode ClothGetPositions(Cloth cloth, Vec *X)
 {
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the state does not exist before");
   *X = cloth->X;
   PetscFunctionReturn(0);
 }
@@ -95,6 +100,7 @@ PetscErrorCode ClothGetVelocities(Cloth cloth, Vec *V)
 {
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the state does not exist before");
   *V = cloth->V;
   PetscFunctionReturn(0);
 }
@@ -119,6 +125,7 @@ PetscErrorCode ClothGetNaturalPositions(Cloth cloth, Vec *X)
 {
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the state does not exist before");
   PetscCall(Natural(cloth, cloth->X, X));
   PetscFunctionReturn(0);
 }
@@ -127,6 +134,7 @@ PetscErrorCode ClothGetNaturalVelocities(Cloth cloth, Vec *V)
 {
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the state does not exist before");
   PetscCall(Natural(cloth, cloth->V, V));
   PetscFunctionReturn(0);
 }
