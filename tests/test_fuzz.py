@@ -1,5 +1,5 @@
-"""Bad input, fuzzed with hypothesis: scene files with any mix of sensible and absurd values,
-broken YAML, and Wavefront OBJ meshes built from valid and broken lines. For every case hycloth
+"""Bad input, fuzzed with hypothesis: scene files and command lines with any mix of sensible and
+absurd values (options without a value, integers past 2^31, words for numbers among them), broken YAML, and Wavefront OBJ meshes built from valid and broken lines. For every case hycloth
 must either run (and then write a complete file) or stop with a clear error: a PETSc error message
 or a "hycloth:" line naming the problem, a non-zero exit, no signal, no hang, and no file that says
 it is complete. The number of cases is bounded (HYCLOTH_FUZZ_EXAMPLES, default 40 per test) and
@@ -39,6 +39,8 @@ def number_text(x):
 
 
 def yaml_scalar(value):
+    if value is None:
+        return ""  # a key without a value
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, list):
@@ -100,8 +102,11 @@ OPTIONS = {
     "ksp_rtol": numbers,
     "hc_dtt": numbers,  # a misspelling
 }
+# what PETSc 3.18 reads wrong by itself: no value (a bare list option was its first choice), an
+# integer past 2^31 (wrapped), an empty text, a word for a number
+HOLES = st.sampled_from([None, "", 2**32 + 5, 2**31, -2**31 - 1, 10**20, "x", "1e-3s"])
 scenes = st.dictionaries(st.sampled_from(sorted(OPTIONS)), st.none(), max_size=8).flatmap(
-    lambda keys: st.fixed_dictionaries({k: OPTIONS[k] for k in keys}))
+    lambda keys: st.fixed_dictionaries({k: st.one_of(OPTIONS[k], HOLES) for k in keys}))
 
 
 def run_case(tmp_path, args):
@@ -138,6 +143,22 @@ def test_fuzzed_scene_values(tmp_path, scene):
     path = tmp_path / "scene.yaml"
     path.write_text("".join(f"{k}: {yaml_scalar(v)}\n" for k, v in scene.items()))
     run_case(tmp_path, ["-options_file_yaml", path])
+
+
+def command_line(scene):
+    """A scene as command-line options; None is the option alone (followed by the next option)"""
+    args = []
+    for key, value in scene.items():
+        args.append(f"-{key}")
+        if value is not None:
+            args.append(yaml_scalar(value).strip('"') if isinstance(value, str) else yaml_scalar(value))
+    return args
+
+
+@FUZZ
+@given(scene=scenes)
+def test_fuzzed_command_line(tmp_path, scene):
+    run_case(tmp_path, command_line(scene))
 
 
 yaml_junk = st.one_of(
