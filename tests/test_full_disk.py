@@ -1,4 +1,4 @@
-"""A full disk: output to /dev/full, and output or checkpoints that run out of room part way (a
+"""A full disk: output or checkpoints with no room from the start or running out of room part way (a
 file size limit in each rank, `ulimit -f`, stands in for a small disk: the writes fail the same
 way, with EFBIG instead of ENOSPC). Each run must stop with an error naming the file, exit
 non-zero, and never leave a file that says it is complete."""
@@ -26,9 +26,11 @@ def error_text(proc):
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
-def test_output_on_dev_full(tmp_path, ranks):
-    (tmp_path / "out.h5").symlink_to("/dev/full")
-    proc = run_hycloth(RUN + ["-hc_output", "out.h5"], ranks, tmp_path, check=False)
+def test_output_on_a_full_disk(tmp_path, ranks):
+    """A disk full from the start: 1 KiB per file is room for the file's creation and nothing
+    more. (Output onto /dev/full itself, or a link to it, is refused before anything is written,
+    as every special file is: tests/test_paths.py.)"""
+    proc = run_limited(RUN + ["-hc_output", "out.h5"], ranks, tmp_path, 1)
     assert proc.returncode != 0
     message = error_text(proc)
     assert "out.h5" in message and "disk full" in message, proc.stdout + proc.stderr

@@ -25,6 +25,7 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   double      t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale;
 
   PetscFunctionBegin;
+  PetscCall(ClothPathsCheck(cloth)); /* with -hc_output none, this is the first file the run creates */
   PetscCall(PetscLogEventBegin(CLOTH_Output, cloth, 0, 0, 0));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   PetscCallMPI(MPI_Comm_size(comm, &size));

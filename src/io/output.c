@@ -249,6 +249,7 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   double      dt = cloth->dt, threshold = cloth->split->threshold;
 
   PetscFunctionBegin;
+  PetscCall(ClothPathsCheck(cloth)); /* before anything is created or opened */
   PetscCall(PetscLogEventBegin(CLOTH_Output, cloth, 0, 0, 0));
   PetscCall(PetscNew(&cloth->out));
   PetscCall(PetscStrncpy(cloth->out->h5, cloth->run.output, sizeof(cloth->out->h5)));
