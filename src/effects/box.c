@@ -90,6 +90,7 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   e->ctx       = box;
   e->clearance = Clearance_Box;
   e->friction  = box->contact.friction;
+  e->thickness = box->contact.thickness;
   e->shape     = Shape_Box;
   PetscFunctionReturn(0);
 }

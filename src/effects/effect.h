@@ -29,7 +29,8 @@ struct _ClothEffect {
   /* a collider: the signed clearance of a point beyond its surface and thickness (negative:
      inside) and the unit outward normal there, the direction to push along (NULL: not a collider) */
   void (*clearance)(ClothEffect, const PetscReal[3], PetscReal *, PetscReal[3]);
-  PetscReal friction; /* a collider's Coulomb friction coefficient */
+  PetscReal friction;  /* a collider's Coulomb friction coefficient */
+  PetscReal thickness; /* a collider's: the clearance counts it (a particle is inside the body itself below -thickness) */
   /* a collider's shape for the output (NULL: not a collider) */
   PetscErrorCode (*shape)(ClothEffect, ClothShape *);
   /* this rank's share of the effect's potential energy (NULL: none) */
@@ -56,6 +57,8 @@ PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth, const ClothContactKind 
 PETSC_INTERN PetscErrorCode ClothEffectsHaveColliders(Cloth, PetscBool *);
 PETSC_INTERN void           ClothEffectsClearance(Cloth, const PetscReal[3], PetscReal *, PetscReal[3], PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsTestJacobian(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsCheckStart(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsForceTotals(Cloth, PetscReal *, PetscReal *, const char **);
 PETSC_INTERN PetscErrorCode ClothEffectsWriteShapes(Cloth, PetscErrorCode (*)(Cloth, const char *, const void *, void *), void *);
 PETSC_INTERN PetscErrorCode ClothEffectsDestroy(Cloth);
 

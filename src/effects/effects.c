@@ -232,6 +232,84 @@ PetscErrorCode ClothEffectsTestJacobian(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* At the start: no free particle inside a collider's body (within its thickness is fine: the
+   first step lifts it). One inside would be thrown out through the nearest face in one step, and
+   the blow-up that follows would blame the step. */
+PetscErrorCode ClothEffectsCheckStart(Cloth cloth)
+{
+  MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
+  const PetscScalar *x;
+
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    PetscInt mine[2] = {0, PETSC_MAX_INT}, inside, first;
+
+    if (!e->clearance) continue;
+    PetscCall(VecGetArrayRead(cloth->X, &x));
+    for (PetscInt l = 0; l < cloth->nlocal; l++) {
+      PetscReal d, n[3];
+
+      if (cloth->pinned[l]) continue;
+      e->clearance(e, &x[3 * l], &d, n);
+      if (d + e->thickness < 0) {
+        mine[0]++;
+        mine[1] = PetscMin(mine[1], cloth->layout.input_of_global[l]);
+      }
+    }
+    PetscCall(VecRestoreArrayRead(cloth->X, &x));
+    PetscCall(MPIU_Allreduce(&mine[0], &inside, 1, MPIU_INT, MPI_SUM, comm));
+    PetscCall(MPIU_Allreduce(&mine[1], &first, 1, MPIU_INT, MPI_MIN, comm));
+    PetscCheck(!inside, comm, PETSC_ERR_USER_INPUT,
+               "-hc_effects %s: %" PetscInt_FMT " free particles start inside the %s (the first: particle %" PetscInt_FMT
+               "); move the cloth (-hc_origin) or the collider (-hc_%s_* options) so that the cloth starts outside it",
+               e->name, inside, e->name, first, e->name);
+  }
+  PetscFunctionReturn(0);
+}
+
+/* The size of the effects' forces on the free particles at (x, v), local forms: the sum over the
+   particles of |f|, of every effect together (total) and of the one whose sum is largest
+   (largest, name). Collective. */
+PetscErrorCode ClothEffectsForceTotals(Cloth cloth, PetscReal *total, PetscReal *largest, const char **name)
+{
+  MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
+  const PetscInt     nl   = cloth->nlocal;
+  Vec                Xl, Vl;
+  const PetscScalar *x, *v;
+  PetscReal         *f;
+
+  PetscFunctionBegin;
+  *total   = 0;
+  *largest = 0;
+  *name    = NULL;
+  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
+  PetscCall(VecGhostGetLocalForm(cloth->V, &Vl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  PetscCall(VecGetArrayRead(Vl, &v));
+  PetscCall(PetscMalloc1(3 * nl + 3, &f));
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    PetscReal mine = 0, sum;
+
+    if (!e->addforces) continue;
+    PetscCall(PetscArrayzero(f, 3 * nl));
+    PetscCall(e->addforces(e, cloth, x, v, f));
+    for (PetscInt l = 0; l < nl; l++)
+      if (!cloth->pinned[l]) mine += PetscSqrtReal(PetscSqr(f[3 * l]) + PetscSqr(f[3 * l + 1]) + PetscSqr(f[3 * l + 2]));
+    PetscCall(MPIU_Allreduce(&mine, &sum, 1, MPIU_REAL, MPIU_SUM, comm));
+    *total += sum;
+    if (sum > *largest) {
+      *largest = sum;
+      *name    = e->name;
+    }
+  }
+  PetscCall(PetscFree(f));
+  PetscCall(VecRestoreArrayRead(Vl, &v));
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(cloth->V, &Vl));
+  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  PetscFunctionReturn(0);
+}
+
 /* Hands each collider's name and shape to the writer */
 PetscErrorCode ClothEffectsWriteShapes(Cloth cloth, PetscErrorCode (*write)(Cloth, const char *, const void *, void *), void *ctx)
 {

@@ -55,6 +55,7 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   e->ctx       = plane;
   e->clearance = Clearance_Plane;
   e->friction  = plane->contact.friction;
+  e->thickness = plane->contact.thickness;
   e->shape     = Shape_Plane;
   PetscFunctionReturn(0);
 }

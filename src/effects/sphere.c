@@ -53,6 +53,7 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   e->ctx       = sphere;
   e->clearance = Clearance_Sphere;
   e->friction  = sphere->contact.friction;
+  e->thickness = sphere->contact.thickness;
   e->shape     = Shape_Sphere;
   PetscFunctionReturn(0);
 }

@@ -4,11 +4,16 @@
    m_total 9.81 L, L the diagonal of its initial bounding box, plus, when its pins move at u, the
    kinetic energy of the whole cloth swinging at 2u behind them, 2 m_total |u|^2 (without it a
    cloth dragged at 10 m/s was stopped as a blow-up, tests/test_stability.py). A run that breaks either stops with
-   the step, the particle with the largest kappa, and the likely cause; the output keeps every
-   step before it, marked incomplete. */
+   the step, what was measured and what it points to: the effects' forces, when the work they do
+   over the cloth's size (measured at the start) is above the bound; else, for an integrator
+   without a system, the largest kappa against the threshold; else the linearised step. The
+   output keeps every step before it, marked incomplete.
+   The start is checked first, so that no step is blamed for its input: the initial state must be
+   finite and no free particle may start inside a collider. */
 #include "integrators.h"
 #include "split/split.h"
 #include "parallel/parallel.h"
+#include "effects/effect.h"
 
 PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **blowup)
 {
@@ -34,13 +39,48 @@ PetscErrorCode ClothBlowupDestroy(struct _ClothBlowup **blowup)
   PetscFunctionReturn(0);
 }
 
+/* The initial state's non-finite particles: how many, and the first's input index (on every rank) */
+static PetscErrorCode NonFinite(Cloth cloth, PetscInt *count, PetscInt *first)
+{
+  MPI_Comm           comm    = PetscObjectComm((PetscObject)cloth);
+  PetscInt           mine[2] = {0, PETSC_MAX_INT};
+  const PetscScalar *x, *v;
+
+  PetscFunctionBegin;
+  PetscCall(VecGetArrayRead(cloth->X, &x));
+  PetscCall(VecGetArrayRead(cloth->V, &v));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) {
+    PetscBool bad = PETSC_FALSE;
+
+    for (PetscInt c = 0; c < 3; c++) bad = (PetscBool)(bad || PetscIsInfOrNanScalar(x[3 * l + c]) || PetscIsInfOrNanScalar(v[3 * l + c]));
+    if (bad) {
+      mine[0]++;
+      mine[1] = PetscMin(mine[1], cloth->layout.input_of_global[l]);
+    }
+  }
+  PetscCall(VecRestoreArrayRead(cloth->V, &v));
+  PetscCall(VecRestoreArrayRead(cloth->X, &x));
+  PetscCall(MPIU_Allreduce(&mine[0], count, 1, MPIU_INT, MPI_SUM, comm));
+  PetscCall(MPIU_Allreduce(&mine[1], first, 1, MPIU_INT, MPI_MIN, comm));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothBlowupSetUp(Cloth cloth)
 {
   MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
   const PetscScalar *x;
   PetscReal          local[7] = {0, PETSC_MAX_REAL, PETSC_MAX_REAL, PETSC_MAX_REAL, -PETSC_MAX_REAL, -PETSC_MAX_REAL, -PETSC_MAX_REAL}, mass, lo[3], hi[3], L;
+  PetscInt           bad, first;
+  const char        *name;
 
   PetscFunctionBegin;
+  /* the input, before any step can be blamed for it */
+  PetscCall(NonFinite(cloth, &bad, &first));
+  PetscCheck(!bad, comm, PETSC_ERR_USER_INPUT,
+             "The initial state is not finite: %" PetscInt_FMT " particles have a NaN or infinite position or velocity (the first: particle %" PetscInt_FMT
+             "); give finite positions and velocities (ClothGetPositions/ClothGetVelocities, Cloth.positions in Python)",
+             bad, first);
+  PetscCall(ClothEffectsCheckStart(cloth));
   PetscCall(VecGetArrayRead(cloth->X, &x));
   for (PetscInt l = 0; l < cloth->nlocal; l++) {
     local[0] += cloth->mass[l];
@@ -58,6 +98,15 @@ PetscErrorCode ClothBlowupSetUp(Cloth cloth)
   /* in the pins' frame the cloth starts at -u, so in ours it can move at up to about 2u */
   if (cloth->layout.npinned_global)
     cloth->blowup->energy_scale += 2 * mass * (PetscSqr(cloth->pins.velocity[0]) + PetscSqr(cloth->pins.velocity[1]) + PetscSqr(cloth->pins.velocity[2]));
+  /* the work the effects' forces at the start would do over the cloth's size: gravity's is
+     m_total 9.81 L, inside the scale; one far above the bound (a 1e4 m/s wind) explains a blow-up
+     by itself */
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothGhostUpdate(cloth, cloth->V));
+  PetscCall(ClothEffectsForceTotals(cloth, &cloth->blowup->external_work[0], &cloth->blowup->external_work[1], &name));
+  cloth->blowup->external_work[0] *= L;
+  cloth->blowup->external_work[1] *= L;
+  PetscCall(PetscStrncpy(cloth->blowup->external_effect, name ? name : "", sizeof(cloth->blowup->external_effect)));
   PetscFunctionReturn(0);
 }
 
@@ -101,34 +150,52 @@ static PetscErrorCode WorstParticle(Cloth cloth, PetscReal worst[5])
 
 PetscErrorCode ClothBlowupCheck(Cloth cloth)
 {
-  const ClothStats *s      = &cloth->stats;
-  const PetscBool   finite = (PetscBool)!PetscIsInfOrNanReal(s->kinetic_energy + s->potential_energy);
-  const PetscReal   bound  = cloth->blowup->factor * cloth->blowup->energy_scale;
-  PetscReal         worst[5];
-  char              what[256], cause[512];
+  const ClothStats    *s      = &cloth->stats;
+  const PetscBool      finite = (PetscBool)!PetscIsInfOrNanReal(s->kinetic_energy + s->potential_energy);
+  struct _ClothBlowup *b      = cloth->blowup;
+  const PetscReal      bound = b->factor * b->energy_scale, threshold = cloth->split->threshold;
+  const char          *type = ((PetscObject)cloth)->type_name;
+  PetscReal            worst[5];
+  char                 what[256], cause[768];
 
   PetscFunctionBegin;
   if (finite && s->kinetic_energy <= bound) PetscFunctionReturn(0);
   PetscCall(WorstParticle(cloth, worst));
   if (finite)
     PetscCall(PetscSNPrintf(what, sizeof(what), "the kinetic energy %g J is above the bound %g J (-hc_blowup_factor %g)", (double)s->kinetic_energy,
-                            (double)bound, (double)cloth->blowup->factor));
-  else PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite"));
-  if (!ClothHasSystem(cloth) && worst[0] > cloth->split->threshold) {
+                            (double)bound, (double)b->factor));
+  else {
+    PetscInt bad, first;
+
+    PetscCall(NonFinite(cloth, &bad, &first));
+    PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite (%" PetscInt_FMT " particles, the first %" PetscInt_FMT ")", bad, first));
+  }
+  if (b->external_work[0] > bound) {
+    /* the forces alone can pump in more than the bound: the input, not the step */
+    PetscCall(PetscSNPrintf(cause, sizeof(cause),
+                            "At the start the effects' forces would do %g J of work over the cloth's size, above the bound (%s alone %g J): the input is the "
+                            "likely cause, not -hc_dt; check the -hc_%s_ options (or raise -hc_blowup_factor if such motion is meant)",
+                            (double)b->external_work[0], b->external_effect, (double)b->external_work[1], b->external_effect));
+  } else if (!ClothHasSystem(cloth) && worst[0] > threshold) {
     /* the step at which that particle's kappa = (h/m)(k h + 2 kd) meets the threshold */
     const PetscReal k = worst[2], kd = worst[3], m = worst[4],
-                    hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * cloth->split->threshold * m)) / (2 * k)
-                                 : cloth->split->threshold * m / (2 * kd);
+                    hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * threshold * m)) / (2 * k) : threshold * m / (2 * kd);
 
     PetscCall(
       PetscSNPrintf(cause, sizeof(cause),
                     "kappa = %.3g at particle %d with %s integration (its k = %g, kd = %g, m = %g); lower -hc_dt below %.3g, where kappa = %g, or use -hc_integrator hybrid",
-                    (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name, (double)k, (double)kd, (double)m, (double)hmax,
-                    (double)cloth->split->threshold));
+                    (double)worst[0], (int)worst[1], type, (double)k, (double)kd, (double)m, (double)hmax, (double)threshold));
+  } else if (!ClothHasSystem(cloth)) {
+    PetscCall(PetscSNPrintf(cause, sizeof(cause),
+                            "The largest kappa is %.3g (particle %d), below %g, where %s integration is stable, and the effects' forces would do only %g J "
+                            "of work over the cloth's size: neither -hc_dt nor the forces explain it; look at the initial state (-hc_initial_stretch, "
+                            "-hc_pin_velocity, how near the colliders the cloth starts)",
+                            (double)worst[0], (int)worst[1], (double)threshold, type, (double)b->external_work[0]));
   } else {
     PetscCall(PetscSNPrintf(cause, sizeof(cause),
-                            "the largest kappa is %.3g, at particle %d; with %s integration the linearised step is the likely cause: lower -hc_dt",
-                            (double)worst[0], (int)worst[1], ((PetscObject)cloth)->type_name));
+                            "the largest kappa is %.3g, at particle %d, and the effects' forces would do only %g J of work over the cloth's size; with %s "
+                            "integration the linearised step is the likely cause: lower -hc_dt (or iterate it, -hc_newton_its)",
+                            (double)worst[0], (int)worst[1], (double)b->external_work[0], type));
   }
   SETERRQ(PetscObjectComm((PetscObject)cloth), PETSC_ERR_FP, "Step %" PetscInt_FMT " (t = %g): %s. %s", cloth->step, (double)cloth->time, what, cause);
 }

@@ -36,9 +36,11 @@ PETSC_INTERN PetscErrorCode ClothNewtonView(Cloth, char[], size_t);
 
 /* blow-up detection after every step (blowup.c) */
 struct _ClothBlowup {
-  PetscReal        factor;           /* -hc_blowup_factor */
-  PetscReal        energy_scale;     /* of the initial state */
-  PetscObjectState initial_state[2]; /* of X and V when the initial energies were computed */
+  PetscReal        factor;              /* -hc_blowup_factor */
+  PetscReal        energy_scale;        /* of the initial state */
+  PetscReal        external_work[2];    /* the work the effects' forces at the start do over the cloth's size: all, the largest one's */
+  char             external_effect[64]; /* that one's name */
+  PetscObjectState initial_state[2];    /* of X and V when the initial energies were computed */
 };
 PETSC_INTERN PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **);
 PETSC_INTERN PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *, Cloth);

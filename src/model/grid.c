@@ -20,6 +20,22 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
   PetscInt        nsprings;
 
   PetscFunctionBegin;
+  {
+    /* Positions carry about 16 digits: a spacing below 1e-10 of the coordinates' size keeps fewer
+       than 6 of them (rest lengths off by 2e-6 and more; at 1e-16 every particle of a row has the
+       same coordinate and the cloth is a line). Lengths are squared: past 1e100 m they near overflow. */
+    const PetscReal *o = cloth->shape.origin, w = cloth->shape.width, h = cloth->shape.height;
+    const PetscReal  size   = PetscMax(PetscMax(PetscAbsReal(o[0]), PetscAbsReal(o[0] + w)), PetscMax(PetscAbsReal(o[1]), PetscAbsReal(o[2])) + h),
+                    spacing = PetscMin(dx, dy);
+
+    PetscCheck(spacing >= 1e-10 * size, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+               "-hc_origin %g,%g,%g, -hc_width %g, -hc_height %g: the grid spacing %g m (over -hc_nx %" PetscInt_FMT ", -hc_ny %" PetscInt_FMT
+               ") is below 1e-10 of the coordinates' size %g m, which double precision cannot resolve; move the cloth nearer the origin",
+               (double)o[0], (double)o[1], (double)o[2], (double)w, (double)h, (double)spacing, nx, ny, (double)size);
+    PetscCheck(size <= 1e100, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+               "-hc_origin %g,%g,%g with -hc_width %g, -hc_height %g puts particles %g m from the origin: squared lengths would overflow (keep the cloth within 1e100 m)",
+               (double)o[0], (double)o[1], (double)o[2], (double)w, (double)h, (double)size);
+  }
   nsprings = (nx - 1) * ny + nx * (ny - 1) + 2 * (nx - 1) * (ny - 1) + (nx - 2) * ny + nx * (ny - 2);
   mesh->np = nx * ny;
   mesh->ns = 0;

@@ -100,6 +100,18 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
   PetscCall(KSPSetInitialGuessNonzero(ksp, cloth->system->explicit_guess));
   PetscCall(KSPSetFromOptions(ksp));
   {
+    /* preonly applies the preconditioner once and cannot start from a guess: say which option fixes it, at set-up, rather than PETSc at the first solve */
+    PetscBool   preonly;
+    const char *prefix;
+
+    PetscCall(PetscObjectTypeCompareAny((PetscObject)ksp, &preonly, KSPPREONLY, KSPNONE, ""));
+    PetscCall(KSPGetOptionsPrefix(ksp, &prefix));
+    PetscCheck(!preonly || !cloth->system->explicit_guess, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+               "-%sksp_type %s applies the preconditioner once and cannot start from the explicit initial guess (-hc_initial_guess explicit, the default): add "
+               "-hc_initial_guess zero",
+               prefix ? prefix : "", ((PetscObject)ksp)->type_name);
+  }
+  {
     /* CG needs a symmetric preconditioner: the hybrid's forward SOR sweep is not, so with -ksp_type cg
        and no sweep chosen by the user, sweep symmetrically */
     PetscBool   cg, sor, chosen = PETSC_FALSE;

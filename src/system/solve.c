@@ -39,6 +39,14 @@ static PetscErrorCode SolveFallback(Cloth cloth, ClothSolveReport *report)
     PetscCall(KSPSetNormType(cloth->system->fallback_ksp, KSP_NORM_UNPRECONDITIONED));
     PetscCall(KSPSetInitialGuessNonzero(cloth->system->fallback_ksp, PETSC_TRUE));
     PetscCall(KSPSetFromOptions(cloth->system->fallback_ksp));
+    {
+      PetscBool preonly; /* the fallback goes on from the failed solve's last iterate */
+
+      PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->fallback_ksp, &preonly, KSPPREONLY, KSPNONE, ""));
+      PetscCheck(!preonly, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+                 "-hc_fallback_ksp_type %s cannot go on from the failed solve's last iterate: choose an iterative KSP (the default is cg), or -hc_ksp_fallback none",
+                 ((PetscObject)cloth->system->fallback_ksp)->type_name);
+    }
     PetscCall(
       PetscPrintf(PetscObjectComm((PetscObject)cloth),
                   "NOTE: step %" PetscInt_FMT " (t = %g): the linear solve did not converge (%s after %" PetscInt_FMT
