@@ -63,6 +63,8 @@ CASES = [
     ("checkpoint is the XDMF companion", ["-hc_output", "out.h5", "-hc_checkpoint", "out.xmf"], "-hc_checkpoint out.xmf", "XDMF file out.xmf"),
     ("output is the checkpoint's temporary file", ["-hc_output", "ck2.h5.tmp", "-hc_checkpoint", "ck2.h5"], "temporary file ck2.h5.tmp", "-hc_output ck2.h5.tmp"),
     ("symbolic link to the mesh as output", ["-hc_mesh", "m.obj", "-hc_output", "link.obj"], "-hc_output link.obj", "a symbolic link"),
+    ("symbolic link to the mesh as checkpoint", ["-hc_mesh", "m.obj", "-hc_output", "none", "-hc_checkpoint", "link.obj"], "-hc_checkpoint link.obj",
+     "a symbolic link"),
     ("symbolic link to /dev/full as output", ["-hc_output", "full.h5"], "-hc_output full.h5", "a symbolic link"),
     ("FIFO as output", ["-hc_output", "fifo"], "-hc_output fifo", "a FIFO"),
     ("FIFO as checkpoint", ["-hc_output", "none", "-hc_checkpoint", "fifo"], "-hc_checkpoint fifo", "a FIFO"),
