@@ -239,8 +239,13 @@ PetscErrorCode ClothEffectsCheckStart(Cloth cloth)
 {
   MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
   const PetscScalar *x;
+  PetscBool          help;
 
   PetscFunctionBegin;
+  /* -help runs the scene to list its options: with every effect named (hycloth.runs asks so for
+     the defaults), the default sphere is where the default cloth hangs */
+  PetscCall(PetscOptionsHasHelp(NULL, &help));
+  if (help) PetscFunctionReturn(0);
   for (ClothEffect e = cloth->effects; e; e = e->next) {
     PetscInt mine[2] = {0, PETSC_MAX_INT}, inside, first;
 

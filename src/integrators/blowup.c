@@ -4,9 +4,10 @@
    m_total 9.81 L, L the diagonal of its initial bounding box, plus, when its pins move at u, the
    kinetic energy of the whole cloth swinging at 2u behind them, 2 m_total |u|^2 (without it a
    cloth dragged at 10 m/s was stopped as a blow-up, tests/test_stability.py). A run that breaks either stops with
-   the step, what was measured and what it points to: the effects' forces, when the work they do
-   over the cloth's size (measured at the start) is above the bound; else, for an integrator
-   without a system, the largest kappa against the threshold; else the linearised step. The
+   the step, what was measured and what it points to: for an integrator without a system whose
+   largest kappa is above the threshold, the step; else the effects' forces, when the work they do
+   over a tenth of the cloth's size (measured at the start) is above the bound (gravity's over the
+   whole size is inside the scale); else, without a system, neither; else the linearised step. The
    output keeps every step before it, marked incomplete.
    The start is checked first, so that no step is blamed for its input: the initial state must be
    finite and no free particle may start inside a collider. */
@@ -170,13 +171,7 @@ PetscErrorCode ClothBlowupCheck(Cloth cloth)
     PetscCall(NonFinite(cloth, &bad, &first));
     PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite (%" PetscInt_FMT " particles, the first %" PetscInt_FMT ")", bad, first));
   }
-  if (b->external_work[0] > bound) {
-    /* the forces alone can pump in more than the bound: the input, not the step */
-    PetscCall(PetscSNPrintf(cause, sizeof(cause),
-                            "At the start the effects' forces would do %g J of work over the cloth's size, above the bound (%s alone %g J): the input is the "
-                            "likely cause, not -hc_dt; check the -hc_%s_ options (or raise -hc_blowup_factor if such motion is meant)",
-                            (double)b->external_work[0], b->external_effect, (double)b->external_work[1], b->external_effect));
-  } else if (!ClothHasSystem(cloth) && worst[0] > threshold) {
+  if (!ClothHasSystem(cloth) && worst[0] > threshold) {
     /* the step at which that particle's kappa = (h/m)(k h + 2 kd) meets the threshold */
     const PetscReal k = worst[2], kd = worst[3], m = worst[4],
                     hmax = k > 0 ? (-2 * kd + PetscSqrtReal(4 * kd * kd + 4 * k * threshold * m)) / (2 * k) : threshold * m / (2 * kd);
@@ -185,6 +180,13 @@ PetscErrorCode ClothBlowupCheck(Cloth cloth)
       PetscSNPrintf(cause, sizeof(cause),
                     "kappa = %.3g at particle %d with %s integration (its k = %g, kd = %g, m = %g); lower -hc_dt below %.3g, where kappa = %g, or use -hc_integrator hybrid",
                     (double)worst[0], (int)worst[1], type, (double)k, (double)kd, (double)m, (double)hmax, (double)threshold));
+  } else if (b->external_work[0] > 10 * bound) {
+    /* the forces alone cross the bound while moving the cloth a tenth of its size: the input, not the step */
+    PetscCall(
+      PetscSNPrintf(cause, sizeof(cause),
+                    "At the start the effects' forces would do %g J of work over the cloth's size, more than 10 times the bound (%s alone %g J): the input is the "
+                    "likely cause, not -hc_dt; check the -hc_%s_ options (or raise -hc_blowup_factor if such motion is meant)",
+                    (double)b->external_work[0], b->external_effect, (double)b->external_work[1], b->external_effect));
   } else if (!ClothHasSystem(cloth)) {
     PetscCall(PetscSNPrintf(cause, sizeof(cause),
                             "The largest kappa is %.3g (particle %d), below %g, where %s integration is stable, and the effects' forces would do only %g J "
