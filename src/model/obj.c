@@ -33,6 +33,12 @@ typedef struct {
   PetscInt   *fgroup; /* the group of each face, -1 for none */
   char      **groups; /* the names of `g` lines, in order of first appearance */
   PetscInt    ngroups, maxgroups, current;
+  /* the reader's scratch: here, so that ObjFileDestroy frees it whichever check stops the reader */
+  char       *text;
+  PetscReal  *proj;
+  PetscInt   *perm;
+  PetscBool  *used;
+  void       *edges, *pairs;
 } ObjFile;
 
 /* the edge from corner k to corner k + 1 of a face, ends sorted */
@@ -70,29 +76,29 @@ static int ComparePairs(const void *x, const void *y)
 }
 
 /* The whole file in memory, so that a bad line stops the reader without an open FILE left behind */
-static PetscErrorCode ReadWholeFile(ObjFile *obj, char **text, size_t *len)
+static PetscErrorCode ReadWholeFile(ObjFile *obj, size_t *len)
 {
-  FILE  *fp  = fopen(obj->path, "rb");
-  size_t cap = 1 << 16, n = 0, got;
-  int    err;
-  char  *buf;
+  FILE          *fp  = fopen(obj->path, "rb");
+  size_t         cap = 1 << 16, n = 0, got;
+  int            err;
+  PetscErrorCode ierr;
 
   PetscFunctionBegin;
   PetscCheck(fp, obj->comm, PETSC_ERR_FILE_OPEN, "-hc_mesh %s: cannot open the mesh file: %s", obj->path, strerror(errno));
-  PetscCall(PetscMalloc1(cap, &buf));
-  while ((got = fread(buf + n, 1, cap - 1 - n, fp)) > 0) {
+  ierr = PetscMalloc1(cap, &obj->text);
+  while (!ierr && (got = fread(obj->text + n, 1, cap - 1 - n, fp)) > 0) {
     n += got;
     if (n == cap - 1) {
       cap *= 2;
-      PetscCall(PetscRealloc(cap, &buf));
+      ierr = PetscRealloc(cap, &obj->text);
     }
   }
   err = ferror(fp) ? errno : 0;
   fclose(fp);
+  PetscCall(ierr);
   PetscCheck(!err, obj->comm, PETSC_ERR_FILE_READ, "-hc_mesh %s: cannot read the mesh file: %s", obj->path, strerror(err));
-  buf[n] = 0;
-  *text  = buf;
-  *len   = n;
+  obj->text[n] = 0;
+  *len         = n;
   PetscFunctionReturn(0);
 }
 
@@ -211,12 +217,13 @@ static PetscErrorCode ParseGroup(ObjFile *obj, char **save)
 
 static PetscErrorCode Parse(ObjFile *obj, PetscInt *nlines)
 {
-  char    *text   = NULL, *line, *next;
+  char    *text, *line, *next;
   size_t   len    = 0;
   PetscInt lineno = 0;
 
   PetscFunctionBegin;
-  PetscCall(ReadWholeFile(obj, &text, &len));
+  PetscCall(ReadWholeFile(obj, &len));
+  text = obj->text;
   for (line = text; line < text + len; line = next) {
     char     *end = (char *)memchr(line, '\n', (size_t)(text + len - line)), *hash, *key, *save = NULL;
     PetscBool ignored;
@@ -236,7 +243,7 @@ static PetscErrorCode Parse(ObjFile *obj, PetscInt *nlines)
                  AT "unknown or unsupported keyword '%s' (this reader knows v, f, vt, vn, g, o, s, usemtl, mtllib)", obj->path, lineno, key);
     }
   }
-  PetscCall(PetscFree(text));
+  PetscCall(PetscFree(obj->text));
   *nlines = lineno;
   PetscFunctionReturn(0);
 }
@@ -314,7 +321,7 @@ static PetscErrorCode CheckFaces(const ObjFile *obj)
 }
 
 /* No two vertices closer than tol x the bounding-box diagonal; every vertex in a face */
-static PetscErrorCode CheckVertices(const ObjFile *obj, PetscReal rtol)
+static PetscErrorCode CheckVertices(ObjFile *obj, PetscReal rtol)
 {
   /* sorted along a direction no grid lines up with, the vertices near one another are near
      in the order too, and only a few neighbours in it need a look */
@@ -333,7 +340,12 @@ static PetscErrorCode CheckVertices(const ObjFile *obj, PetscReal rtol)
   diag   = Distance(lo, hi);
   tol    = rtol * diag;
   window = tol * PetscSqrtReal(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * (1 + 1e-12);
-  PetscCall(PetscMalloc3(obj->nv, &proj, obj->nv, &perm, obj->nv, &used));
+  PetscCall(PetscMalloc1(obj->nv, &obj->proj));
+  PetscCall(PetscMalloc1(obj->nv, &obj->perm));
+  PetscCall(PetscMalloc1(obj->nv, &obj->used));
+  proj = obj->proj;
+  perm = obj->perm;
+  used = obj->used;
   for (PetscInt p = 0; p < obj->nv; p++) {
     proj[p] = d[0] * obj->X[3 * p] + d[1] * obj->X[3 * p + 1] + d[2] * obj->X[3 * p + 2];
     perm[p] = p;
@@ -356,7 +368,6 @@ static PetscErrorCode CheckVertices(const ObjFile *obj, PetscReal rtol)
   for (PetscInt p = 0; p < obj->nv; p++)
     PetscCheck(used[p], obj->comm, PETSC_ERR_FILE_UNEXPECTED, AT "vertex %" PetscInt_FMT " is in no face: a particle would hang loose (remove it)", obj->path,
                obj->vline[p], p + 1);
-  PetscCall(PetscFree3(proj, perm, used));
   PetscFunctionReturn(0);
 }
 
@@ -392,7 +403,7 @@ static void AddPair(Pair *pairs, PetscInt *n, PetscInt a, PetscInt b, PetscInt f
 }
 
 /* Springs by family from the faces' edges (module comment); rejects non-manifold edges and faces given twice */
-static PetscErrorCode BuildSprings(const ObjFile *obj, ClothMesh *mesh)
+static PetscErrorCode BuildSprings(ObjFile *obj, ClothMesh *mesh)
 {
   FaceEdge *fe;
   Pair     *pairs;
@@ -404,7 +415,9 @@ static PetscErrorCode BuildSprings(const ObjFile *obj, ClothMesh *mesh)
     nq += FaceSize(obj, f) == 4;
   }
   PetscCall(PetscMalloc1(nfe, &fe));
+  obj->edges = fe;
   PetscCall(PetscMalloc1(3 * nfe + 2 * nq, &pairs));
+  obj->pairs = pairs;
   for (PetscInt f = 0, m = 0; f < obj->nf; f++) {
     const PetscInt *c = &obj->corner[4 * f], n = FaceSize(obj, f);
 
@@ -456,8 +469,83 @@ static PetscErrorCode BuildSprings(const ObjFile *obj, ClothMesh *mesh)
       mesh->ends[2 * mesh->ns + 1] = pairs[k].b;
       mesh->family[mesh->ns++]     = (ClothSpringFamily)family;
     }
-  PetscCall(PetscFree(fe));
-  PetscCall(PetscFree(pairs));
+  PetscFunctionReturn(0);
+}
+
+/* Everything the reader holds (the group names only until the mesh takes them) */
+static PetscErrorCode ObjFileDestroy(ObjFile *obj)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscFree(obj->X));
+  PetscCall(PetscFree(obj->vline));
+  PetscCall(PetscFree(obj->corner));
+  PetscCall(PetscFree(obj->fline));
+  PetscCall(PetscFree(obj->fgroup));
+  for (PetscInt g = 0; g < obj->ngroups; g++) PetscCall(PetscFree(obj->groups[g]));
+  PetscCall(PetscFree(obj->groups));
+  PetscCall(PetscFree(obj->text));
+  PetscCall(PetscFree(obj->proj));
+  PetscCall(PetscFree(obj->perm));
+  PetscCall(PetscFree(obj->used));
+  PetscCall(PetscFree(obj->edges));
+  PetscCall(PetscFree(obj->pairs));
+  PetscFunctionReturn(0);
+}
+
+/* The mesh of the file obj names; whatever it stops at, what it allocated is in obj or in mesh */
+static PetscErrorCode MeshFromFile(Cloth cloth, ObjFile *obj, ClothMesh *mesh)
+{
+  PetscReal rtol = cloth->shape.merge_tolerance;
+  PetscInt  nlines, nq = 0;
+
+  PetscFunctionBegin;
+  PetscCall(Parse(obj, &nlines));
+  PetscCheck(obj->nv || obj->nf, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+             "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", obj->path, nlines);
+  PetscCheck(obj->nf, obj->comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)",
+             obj->path, nlines, obj->nv);
+  PetscCall(CheckFaces(obj));
+  PetscCall(CheckVertices(obj, rtol));
+  PetscCall(BuildSprings(obj, mesh));
+
+  mesh->np = obj->nv;
+  PetscCall(PetscMalloc3(3 * mesh->np, &mesh->X, mesh->np, &mesh->mass, mesh->np, &mesh->pinned));
+  for (PetscInt p = 0; p < mesh->np; p++) {
+    for (PetscInt k = 0; k < 3; k++) mesh->X[3 * p + k] = obj->X[3 * p + k];
+    mesh->mass[p]   = 0;
+    mesh->pinned[p] = PETSC_FALSE;
+  }
+  for (PetscInt f = 0; f < obj->nf; f++) {
+    const PetscInt  n     = FaceSize(obj, f);
+    const PetscReal share = FaceArea(obj, f) / n;
+
+    for (PetscInt k = 0; k < n; k++) mesh->mass[obj->corner[4 * f + k]] += share;
+    nq += n == 4;
+  }
+  for (PetscInt p = 0; p < mesh->np; p++) mesh->mass[p] = cloth->shape.particle_mass > 0 ? cloth->shape.particle_mass : cloth->shape.density * mesh->mass[p];
+
+  /* display faces: one size for the output file, so a mesh with any triangle is all triangles */
+  mesh->face_size = nq == obj->nf ? 4 : 3;
+  mesh->nfaces    = mesh->face_size == 4 ? obj->nf : obj->nf + nq;
+  PetscCall(PetscMalloc2(mesh->face_size * mesh->nfaces, &mesh->faces, mesh->nfaces, &mesh->face_group));
+  for (PetscInt f = 0, m = 0, d = 0; f < obj->nf; f++) {
+    const PetscInt *c = &obj->corner[4 * f];
+
+    if (mesh->face_size == 4 || FaceSize(obj, f) == 3) {
+      for (PetscInt k = 0; k < mesh->face_size; k++) mesh->faces[m++] = c[k];
+      mesh->face_group[d++] = obj->fgroup[f];
+    } else {
+      const PetscInt split[6] = {c[0], c[1], c[2], c[0], c[2], c[3]};
+
+      for (PetscInt k = 0; k < 6; k++) mesh->faces[m++] = split[k];
+      mesh->face_group[d++] = obj->fgroup[f];
+      mesh->face_group[d++] = obj->fgroup[f];
+    }
+  }
+  mesh->ngroups = obj->ngroups;
+  mesh->groups  = obj->groups; /* the mesh keeps the names */
+  obj->groups   = NULL;
+  obj->ngroups  = 0;
   PetscFunctionReturn(0);
 }
 
@@ -470,9 +558,8 @@ PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mes
 {
   MPI_Comm          comm = PetscObjectComm((PetscObject)cloth);
   ObjFile           obj  = {0};
-  PetscReal         rtol = cloth->shape.merge_tolerance;
-  PetscInt          nlines, nq = 0;
   PetscBool         set;
+  PetscErrorCode    ierr;
   const char *const grid[] = {"-hc_nx", "-hc_ny", "-hc_width", "-hc_height", "-hc_orientation", "-hc_origin"};
 
   PetscFunctionBegin;
@@ -483,59 +570,11 @@ PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mes
     PetscCall(PetscOptionsHasName(((PetscObject)cloth)->options, ((PetscObject)cloth)->prefix, grid[k], &set));
     if (set) PetscCall(PetscPrintf(comm, "WARNING: %s does not apply with -hc_mesh %s: the mesh file gives the particles\n", grid[k], path));
   }
-
   obj.path    = path;
   obj.comm    = comm;
   obj.current = -1;
-  PetscCall(Parse(&obj, &nlines));
-  PetscCheck(obj.nv || obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", path,
-             nlines);
-  PetscCheck(obj.nf, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)", path,
-             nlines, obj.nv);
-  PetscCall(CheckFaces(&obj));
-  PetscCall(CheckVertices(&obj, rtol));
-  PetscCall(BuildSprings(&obj, mesh));
-
-  mesh->np = obj.nv;
-  PetscCall(PetscMalloc3(3 * mesh->np, &mesh->X, mesh->np, &mesh->mass, mesh->np, &mesh->pinned));
-  for (PetscInt p = 0; p < mesh->np; p++) {
-    for (PetscInt k = 0; k < 3; k++) mesh->X[3 * p + k] = obj.X[3 * p + k];
-    mesh->mass[p]   = 0;
-    mesh->pinned[p] = PETSC_FALSE;
-  }
-  for (PetscInt f = 0; f < obj.nf; f++) {
-    const PetscInt  n     = FaceSize(&obj, f);
-    const PetscReal share = FaceArea(&obj, f) / n;
-
-    for (PetscInt k = 0; k < n; k++) mesh->mass[obj.corner[4 * f + k]] += share;
-    nq += n == 4;
-  }
-  for (PetscInt p = 0; p < mesh->np; p++) mesh->mass[p] = cloth->shape.particle_mass > 0 ? cloth->shape.particle_mass : cloth->shape.density * mesh->mass[p];
-
-  /* display faces: one size for the output file, so a mesh with any triangle is all triangles */
-  mesh->face_size = nq == obj.nf ? 4 : 3;
-  mesh->nfaces    = mesh->face_size == 4 ? obj.nf : obj.nf + nq;
-  PetscCall(PetscMalloc2(mesh->face_size * mesh->nfaces, &mesh->faces, mesh->nfaces, &mesh->face_group));
-  for (PetscInt f = 0, m = 0, d = 0; f < obj.nf; f++) {
-    const PetscInt *c = &obj.corner[4 * f];
-
-    if (mesh->face_size == 4 || FaceSize(&obj, f) == 3) {
-      for (PetscInt k = 0; k < mesh->face_size; k++) mesh->faces[m++] = c[k];
-      mesh->face_group[d++] = obj.fgroup[f];
-    } else {
-      const PetscInt split[6] = {c[0], c[1], c[2], c[0], c[2], c[3]};
-
-      for (PetscInt k = 0; k < 6; k++) mesh->faces[m++] = split[k];
-      mesh->face_group[d++] = obj.fgroup[f];
-      mesh->face_group[d++] = obj.fgroup[f];
-    }
-  }
-  mesh->ngroups = obj.ngroups;
-  mesh->groups  = obj.groups; /* the mesh keeps the names */
-  PetscCall(PetscFree(obj.X));
-  PetscCall(PetscFree(obj.vline));
-  PetscCall(PetscFree(obj.corner));
-  PetscCall(PetscFree(obj.fline));
-  PetscCall(PetscFree(obj.fgroup));
+  ierr        = MeshFromFile(cloth, &obj, mesh);
+  PetscCall(ObjFileDestroy(&obj)); /* a rejected file leaves nothing allocated */
+  PetscCall(ierr);
   PetscFunctionReturn(0);
 }
