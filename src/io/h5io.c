@@ -172,3 +172,22 @@ PetscErrorCode ClothH5ReadNatural(Cloth cloth, const char path[], hid_t group, c
   PetscCall(VecScatterEnd(cloth->layout.to_natural, cloth->layout.natural, v, INSERT_VALUES, SCATTER_REVERSE));
   PetscFunctionReturn(0);
 }
+
+/* Close the file and whatever an error path left open in it (a group, a dataset, an attribute):
+   with objects open, the MPI-IO driver would not close it, and its memory would stay */
+herr_t ClothH5Close(hid_t file)
+{
+  const unsigned types = H5F_OBJ_LOCAL | H5F_OBJ_DATASET | H5F_OBJ_GROUP | H5F_OBJ_DATATYPE | H5F_OBJ_ATTR;
+  ssize_t        n     = H5Fget_obj_count(file, types);
+  hid_t          ids[64];
+
+  while (n > 0) { /* in batches, without allocating: this runs on error paths */
+    n = H5Fget_obj_ids(file, types, PETSC_STATIC_ARRAY_LENGTH(ids), ids);
+    for (ssize_t i = 0; i < n; i++) {
+      if (H5Iget_type(ids[i]) == H5I_ATTR) H5Aclose(ids[i]);
+      else H5Oclose(ids[i]);
+    }
+    if (n > 0) n = H5Fget_obj_count(file, types);
+  }
+  return H5Fclose(file);
+}

@@ -24,6 +24,7 @@ PETSC_INTERN PetscErrorCode ClothH5WriteNatural(Cloth, const char[], hid_t, cons
 PETSC_INTERN PetscErrorCode ClothH5ReadNatural(Cloth, const char[], hid_t, const char[], Vec);
 PETSC_INTERN PetscErrorCode ClothH5ReadAttribute(Cloth, const char[], hid_t, const char[], hid_t, void *);
 PETSC_INTERN PetscErrorCode ClothH5ReadStringAttribute(Cloth, hid_t, const char[], char[], size_t);
+PETSC_INTERN herr_t         ClothH5Close(hid_t);
 PETSC_INTERN hid_t          ClothH5FileAccess(Cloth);
 
 #endif

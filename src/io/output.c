@@ -34,6 +34,7 @@ struct _ClothOutput {
   StatsRow  *rows; /* written at the next output step */
   PetscInt   nrows, maxrows;
   hsize_t    stats_written;
+  PetscBool  dirty; /* written to since the last flush: closing the file would write a half step */
 };
 
 #define OUTCHECK(call, what) ClothH5Check(cloth, call, cloth->out->h5, what)
@@ -158,6 +159,7 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   H5G_info_t           info;
   PetscInt             particles, first = 0, restarts = 0;
   int                  zero = 0, *rowstep, last;
+  herr_t               read;
 
   PetscFunctionBegin;
   fapl      = ClothH5FileAccess(cloth);
@@ -187,45 +189,40 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   PetscCall(PetscMalloc1(nstats + 1, &rowstep));
   stype = H5Tcreate(H5T_COMPOUND, sizeof(int));
   H5Tinsert(stype, "step", 0, H5T_NATIVE_INT);
-  if (nstats) OUTCHECK(H5Dread(out->stats, stype, H5S_ALL, H5S_ALL, H5P_DEFAULT, rowstep), "read /stats");
+  read = nstats ? H5Dread(out->stats, stype, H5S_ALL, H5S_ALL, H5P_DEFAULT, rowstep) : 0;
   H5Tclose(stype);
-  while (keep < nstats && rowstep[keep] <= ckpt) keep++;
+  while (read >= 0 && keep < nstats && rowstep[keep] <= ckpt) keep++;
   last = keep ? rowstep[keep - 1] : (int)first;
   PetscCall(PetscFree(rowstep));
+  OUTCHECK(read, "read /stats");
   PetscCheck(last == ckpt, comm, PETSC_ERR_FILE_UNEXPECTED,
              "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, last, ckpt);
+  out->dirty = PETSC_TRUE;
   OUTCHECK(H5Dset_extent(out->stats, &keep), "shorten /stats");
   out->stats_written = keep;
 
   /* the output steps: names sort as numbers (six digits) */
   steps = H5Gopen2(out->file, "steps", H5P_DEFAULT);
   OUTCHECK(H5Gget_info(steps, &info), "read /steps");
-  {
-    PetscInt *later, nlater = 0;
+  for (hsize_t i = 0; i < info.nlinks; i++) {
+    char   group[32];
+    double t;
+    hid_t  g;
 
-    PetscCall(PetscMalloc1(info.nlinks + 1, &later));
-    for (hsize_t i = 0; i < info.nlinks; i++) {
-      char   group[32];
-      int    step;
-      double t;
-      hid_t  g;
+    OUTCHECK(H5Lget_name_by_idx(steps, ".", H5_INDEX_NAME, H5_ITER_INC, i, group, sizeof(group), H5P_DEFAULT), "read /steps");
+    if (atoi(group) > ckpt) break;
+    g = H5Gopen2(steps, group, H5P_DEFAULT);
+    PetscCall(ClothH5ReadAttribute(cloth, out->h5, g, "time", H5T_NATIVE_DOUBLE, &t));
+    H5Gclose(g);
+    PetscCall(AddFrame(out, atoi(group), t));
+  }
+  /* the steps after the checkpoint are the last names: dropped from the end, the indices before stay */
+  for (hsize_t i = info.nlinks; i-- > 0;) {
+    char group[32];
 
-      OUTCHECK(H5Lget_name_by_idx(steps, ".", H5_INDEX_NAME, H5_ITER_INC, i, group, sizeof(group), H5P_DEFAULT), "read /steps");
-      step = atoi(group);
-      if (step > ckpt) {
-        later[nlater++] = step;
-        continue;
-      }
-      g = H5Gopen2(steps, group, H5P_DEFAULT);
-      PetscCall(ClothH5ReadAttribute(cloth, out->h5, g, "time", H5T_NATIVE_DOUBLE, &t));
-      H5Gclose(g);
-      PetscCall(AddFrame(out, step, t));
-    }
-    for (PetscInt i = 0; i < nlater; i++) {
-      PetscCall(PetscSNPrintf(name, sizeof(name), "%06d", (int)later[i]));
-      OUTCHECK(H5Ldelete(steps, name, H5P_DEFAULT), "drop a step after the checkpoint");
-    }
-    PetscCall(PetscFree(later));
+    OUTCHECK(H5Lget_name_by_idx(steps, ".", H5_INDEX_NAME, H5_ITER_INC, i, group, sizeof(group), H5P_DEFAULT), "read /steps");
+    if (atoi(group) <= ckpt) break;
+    OUTCHECK(H5Ldelete(steps, group, H5P_DEFAULT), "drop a step after the checkpoint");
   }
   H5Gclose(steps);
   PetscCall(ClothH5WriteAttribute(cloth, out->h5, out->file, "complete", H5T_NATIVE_INT, &zero));
@@ -234,6 +231,7 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   restarts++;
   PetscCall(ClothH5WriteAttribute(cloth, out->h5, out->file, "restarts", H5T_NATIVE_PETSCINT, &restarts));
   OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");
+  out->dirty = PETSC_FALSE;
   PetscCall(WriteXDMF(cloth));
   PetscFunctionReturn(0);
 }
@@ -270,8 +268,9 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
       PetscFunctionReturn(0);
     }
   }
-  fapl             = ClothH5FileAccess(cloth);
-  cloth->out->file = H5Fcreate(cloth->out->h5, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  fapl              = ClothH5FileAccess(cloth);
+  cloth->out->file  = H5Fcreate(cloth->out->h5, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  cloth->out->dirty = PETSC_TRUE;
   H5Pclose(fapl);
   PetscCheck(cloth->out->file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_output %s: cannot create the file (does its directory exist, is it writable?)",
              cloth->out->h5);
@@ -348,7 +347,10 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
     out->maxrows = PetscMax(64, 2 * out->maxrows);
     PetscCall(PetscRealloc(out->maxrows * sizeof(StatsRow), &out->rows));
   }
-  row                      = &out->rows[out->nrows++];
+  row = &out->rows[out->nrows++];
+  /* the row goes to the file as it is in memory, padding too: zero it, so the file holds no heap
+     contents and two runs' files are equal byte for byte */
+  PetscCall(PetscMemzero(row, sizeof(*row)));
   row->step                = (int)s->step;
   row->time                = s->time;
   row->kinetic_energy      = s->kinetic_energy;
@@ -543,6 +545,7 @@ PetscErrorCode ClothOutputStep(Cloth cloth)
   PetscFunctionBegin;
   if (out->nframes && out->frame_step[out->nframes - 1] == cloth->step) PetscFunctionReturn(0);
   PetscCall(PetscLogEventBegin(CLOTH_Output, cloth, 0, 0, 0));
+  out->dirty = PETSC_TRUE;
   PetscCall(PetscSNPrintf(name, sizeof(name), "/steps/%06d", (int)cloth->step));
   group = H5Gcreate2(out->file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(group, "create a step group");
@@ -554,29 +557,61 @@ PetscErrorCode ClothOutputStep(Cloth cloth)
   H5Gclose(group);
   PetscCall(FlushStats(cloth));
   OUTCHECK(H5Fflush(out->file, H5F_SCOPE_GLOBAL), "flush the file");
+  out->dirty = PETSC_FALSE;
   PetscCall(AddFrame(out, cloth->step, cloth->time));
   PetscCall(WriteXDMF(cloth));
   PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }
 
-/* Close the file; mark it complete only when the run ended well */
-PetscErrorCode ClothOutputClose(Cloth cloth, PetscBool complete)
+/* The last rows and the mark (a run that ended well), then the file, closed even when they fail */
+static PetscErrorCode CloseFile(Cloth cloth, PetscBool complete)
 {
   struct _ClothOutput *out = cloth->out;
   int                  one = 1;
+  PetscErrorCode       ierr;
+  herr_t               closed;
+
+  PetscFunctionBegin;
+  if (complete) {
+    ierr = FlushStats(cloth); /* the steps since the last output step */
+    if (!ierr) ierr = ClothH5WriteAttribute(cloth, out->h5, out->file, "complete", H5T_NATIVE_INT, &one);
+  }
+  if (out->stats > 0) H5Dclose(out->stats);
+  if (out->stats_type > 0) H5Tclose(out->stats_type);
+  out->stats = out->stats_type = 0;
+  closed                       = ClothH5Close(out->file);
+  out->file                    = 0;
+  PetscCall(ierr);
+  OUTCHECK(closed, "close the file");
+  PetscFunctionReturn(0);
+}
+
+/* Close the file; mark it complete only when the run ended well. ClothDestroy calls it after a
+   failed run or a failed ClothOutputOpen: then the file is left as its last flush wrote it, as a
+   killed run leaves it, and the output's memory is freed whatever fails. When a write failed part
+   way since that flush, closing the file would write the half-written step into it: it is left
+   open, and the error says so (the executable then aborts, as a kill would end it). */
+PetscErrorCode ClothOutputClose(Cloth cloth, PetscBool complete)
+{
+  struct _ClothOutput *out  = cloth->out;
+  PetscErrorCode       ierr = 0;
+  PetscBool            dirty;
+  char                 h5[PETSC_MAX_PATH_LEN];
 
   PetscFunctionBegin;
   if (!out) PetscFunctionReturn(0);
-  PetscCall(FlushStats(cloth)); /* the steps since the last output step were good ones too */
-  if (complete) PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, out->file, "complete", H5T_NATIVE_INT, &one));
-  H5Dclose(out->stats);
-  H5Tclose(out->stats_type);
-  OUTCHECK(H5Fclose(out->file), "close the file");
-  if (complete) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Wrote %s and %s (%" PetscInt_FMT " frames)\n", out->h5, out->xmf, out->nframes));
+  dirty = (PetscBool)(out->file > 0 && !complete && out->dirty);
+  PetscCall(PetscStrncpy(h5, out->h5, sizeof(h5)));
+  if (out->file > 0 && !dirty) ierr = CloseFile(cloth, complete);
+  if (!ierr && complete)
+    PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Wrote %s and %s (%" PetscInt_FMT " frames)\n", out->h5, out->xmf, out->nframes));
   PetscCall(PetscFree(out->rows));
   PetscCall(PetscFree(out->frame_step));
   PetscCall(PetscFree(out->frame_time));
   PetscCall(PetscFree(cloth->out));
+  PetscCall(ierr);
+  PetscCheck(!dirty, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_WRITE,
+             "-hc_output %s: left open as its last output step flushed it (a write failed after that; closing it would write the failed step's part)", h5);
   PetscFunctionReturn(0);
 }
