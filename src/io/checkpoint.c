@@ -75,24 +75,18 @@ static PetscErrorCode CheckCount(Cloth cloth, hid_t file, const char *name, Pets
   PetscFunctionReturn(0);
 }
 
-/* After set-up: the state, step and energy scale of the checkpoint -hc_restart names */
-PetscErrorCode ClothRestartRead(Cloth cloth)
+/* The state, step and energy scale of the checkpoint file, open (ClothRestartRead closes it) */
+static PetscErrorCode RestartReadFile(Cloth cloth, hid_t file)
 {
   MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
   const char *path = cloth->run.restart;
   char        format[64];
-  hid_t       fapl, file;
   double      dt, scale;
   PetscInt    step;
 
   PetscFunctionBegin;
-  fapl = ClothH5FileAccess(cloth);
-  file = H5Fopen(path, H5F_ACC_RDONLY, fapl);
-  H5Pclose(fapl);
-  PetscCheck(file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_restart %s: cannot open it as an HDF5 file (does it exist?)", path);
   PetscCall(ClothH5ReadStringAttribute(cloth, file, "format", format, sizeof(format)));
   if (strcmp(format, CHECKPOINT_FORMAT)) {
-    H5Fclose(file);
     SETERRQ(comm, PETSC_ERR_USER_INPUT,
             "-hc_restart %s is not a hycloth checkpoint (its format is '%s'; an output file is not one: write checkpoints with -hc_checkpoint FILE)", path,
             format);
@@ -111,7 +105,6 @@ PetscErrorCode ClothRestartRead(Cloth cloth)
   PetscCall(ClothH5ReadAttribute(cloth, path, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "position", cloth->X));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "velocity", cloth->V));
-  H5Fclose(file);
   {
     const PetscScalar *x, *v;
     PetscInt           n;
@@ -137,5 +130,25 @@ PetscErrorCode ClothRestartRead(Cloth cloth)
   cloth->stats.step = step;
   cloth->stats.time = cloth->time;
   PetscCall(PetscInfo(cloth, "Restarted from %s at step %" PetscInt_FMT "\n", path, step));
+  PetscFunctionReturn(0);
+}
+
+/* After set-up: the checkpoint -hc_restart names. The file is closed whether it is taken or
+   refused: a refused one left open would hold HDF5's memory and the file in a process that goes on
+   (Python) */
+PetscErrorCode ClothRestartRead(Cloth cloth)
+{
+  hid_t          fapl, file;
+  PetscErrorCode ierr;
+
+  PetscFunctionBegin;
+  fapl = ClothH5FileAccess(cloth);
+  file = H5Fopen(cloth->run.restart, H5F_ACC_RDONLY, fapl);
+  H5Pclose(fapl);
+  PetscCheck(file >= 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_OPEN, "-hc_restart %s: cannot open it as an HDF5 file (does it exist?)",
+             cloth->run.restart);
+  ierr = RestartReadFile(cloth, file);
+  ClothH5Close(file);
+  PetscCall(ierr);
   PetscFunctionReturn(0);
 }
