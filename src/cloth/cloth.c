@@ -262,7 +262,13 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscObjectOptionsBegin((PetscObject)cloth);
   PetscCall(ClothOptionsRecordKey("-hc_integrator"));
   PetscCall(PetscOptionsFList("-hc_integrator", "Time integrator", "ClothSetType", ClothList, ((PetscObject)cloth)->type_name, type, sizeof(type), &set));
-  if (set) PetscCall(ClothSetType(cloth, type));
+  if (set) { /* an unknown name is raised after PetscOptionsEnd, like every bad value: an error inside the block would leak it */
+    PetscErrorCode (*create)(Cloth);
+
+    PetscCall(PetscFunctionListFind(ClothList, type, &create));
+    PetscCall(ClothOptionsRequire((PetscBool)(create != NULL), "-hc_integrator %s: no such integrator", type));
+    if (create) PetscCall(ClothSetType(cloth, type));
+  }
   if (cloth->ops->setfromoptions) PetscCall(cloth->ops->setfromoptions(PetscOptionsObject, cloth));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_dt", "Time step h (s)", CLOTH_POSITIVE, &cloth->dt, NULL));
   PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_steps", "Number of time steps", 1, &cloth->steps, NULL));
@@ -337,7 +343,8 @@ PetscErrorCode ClothSetUp(Cloth cloth)
 
 PetscErrorCode ClothDestroy(Cloth *cloth)
 {
-  Cloth c;
+  Cloth          c;
+  PetscErrorCode ierr = 0;
 
   PetscFunctionBegin;
   if (!*cloth) PetscFunctionReturn(0);
@@ -347,7 +354,8 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
     *cloth = NULL;
     PetscFunctionReturn(0);
   }
-  if (c->out) PetscCall(ClothOutputClose(c, PETSC_FALSE));
+  /* after a failed run the file may fail to close too: everything else is freed all the same */
+  if (c->out) ierr = ClothOutputClose(c, PETSC_FALSE);
   if (c->ops->destroy) PetscCall(c->ops->destroy(c));
   PetscCall(ClothMeshDestroy(&c->mesh));
   PetscCall(ClothLayoutDestroy(&c->layout));
@@ -364,5 +372,6 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(ClothBlowupDestroy(&c->blowup));
   PetscCall(ClothEffectsDestroy(c));
   PetscCall(PetscHeaderDestroy(cloth));
+  PetscCall(ierr);
   PetscFunctionReturn(0);
 }

@@ -71,6 +71,7 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&box));
+  e->ctx     = box; /* ClothEffectsDestroy frees it, whatever fails below */
   box->lo[0] = 0.2;
   box->lo[1] = 0.2;
   box->lo[2] = -1.0;
@@ -87,7 +88,6 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
     PetscCheck(box->lo[k] < box->hi[k] && !PetscIsInfOrNanReal(box->lo[k]) && !PetscIsInfOrNanReal(box->hi[k]), comm, PETSC_ERR_USER_INPUT,
                "-hc_box_min must be below -hc_box_max in every component: component %" PetscInt_FMT " has %g and %g", k, (double)box->lo[k],
                (double)box->hi[k]);
-  e->ctx       = box;
   e->clearance = Clearance_Box;
   e->friction  = box->contact.friction;
   e->shape     = Shape_Box;

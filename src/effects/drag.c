@@ -32,13 +32,13 @@ PetscErrorCode ClothEffectCreate_Drag(Cloth cloth, ClothEffect e)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&drag));
+  e->ctx  = drag; /* ClothEffectsDestroy frees it, whatever fails below */
   drag->c = 0.5;
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Air drag effect", "Cloth");
   PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_drag_coefficient",
                              "Linear air drag per unit mass c (1/s): f = -c m v", CLOTH_NONNEGATIVE, &drag->c, NULL));
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
-  e->ctx         = drag;
   e->addforces   = AddForces_Drag;
   e->addjacobian = AddJacobian_Drag;
   PetscFunctionReturn(0);

@@ -21,13 +21,43 @@ PetscErrorCode ClothEffectsRegisteredName(PetscInt k, const char **name)
   PetscFunctionReturn(0);
 }
 
+/* Effect `name` at the end of the list; linked before its create function reads its options, so
+   that ClothEffectsDestroy frees it when they are rejected */
+static PetscErrorCode AddEffect(Cloth cloth, const char name[], const char list[], ClothEffect **tail)
+{
+  PetscBool match = PETSC_FALSE, none;
+  size_t    k;
+
+  PetscFunctionBegin;
+  PetscCall(PetscStrcmp(name, "none", &none));
+  for (k = 0; !none && k < PETSC_STATIC_ARRAY_LENGTH(registry) && !match; k++) PetscCall(PetscStrcmp(name, registry[k].name, &match));
+  PetscCheck(none || match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: unknown effect '%s'; known effects: %s, or none", name,
+             list);
+  if (match) {
+    ClothEffect e;
+    char        event[80];
+
+    for (ClothEffect o = cloth->effects; o; o = o->next)
+      PetscCheck(strcmp(o->name, name), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: effect '%s' is named twice", name);
+    PetscCall(PetscNew(&e));
+    **tail = e;
+    *tail  = &e->next;
+    PetscCall(PetscStrncpy(e->name, name, sizeof(e->name)));
+    PetscCall(PetscSNPrintf(event, sizeof(event), "ClothEffect_%s", name));
+    PetscCall(PetscLogEventRegister(event, CLOTH_CLASSID, &e->event));
+    PetscCall(registry[k - 1].create(cloth, e));
+  }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsCreate(Cloth cloth)
 {
-  char        *names[16];
-  PetscInt     n = 16;
-  PetscBool    set;
-  ClothEffect *tail      = &cloth->effects;
-  char         list[256] = "";
+  char          *names[16];
+  PetscInt       n = 16;
+  PetscBool      set;
+  ClothEffect   *tail      = &cloth->effects;
+  char           list[256] = "";
+  PetscErrorCode ierr      = 0;
 
   PetscFunctionBegin;
   for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(registry); k++) {
@@ -38,35 +68,17 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Effects", "Cloth");
   PetscCall(ClothOptionsStringArray(PetscOptionsObject, "-hc_effects", "Effects the scene calls for, comma separated, or none", names, &n, &set));
   PetscOptionsEnd();
-  PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
   if (!set) {
     PetscCall(PetscStrallocpy("gravity", &names[0]));
     n = 1;
   }
+  ierr = ClothOptionsCheck(PetscObjectComm((PetscObject)cloth));
+  /* every name is freed, whichever one is rejected */
   for (PetscInt i = 0; i < n; i++) {
-    PetscBool match = PETSC_FALSE, none;
-    size_t    k;
-
-    PetscCall(PetscStrcmp(names[i], "none", &none));
-    for (k = 0; !none && k < PETSC_STATIC_ARRAY_LENGTH(registry) && !match; k++) PetscCall(PetscStrcmp(names[i], registry[k].name, &match));
-    PetscCheck(none || match, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: unknown effect '%s'; known effects: %s, or none",
-               names[i], list);
-    if (match) {
-      ClothEffect e;
-      char        event[80];
-
-      for (ClothEffect o = cloth->effects; o; o = o->next)
-        PetscCheck(strcmp(o->name, names[i]), PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT, "-hc_effects: effect '%s' is named twice", names[i]);
-      PetscCall(PetscNew(&e));
-      PetscCall(PetscStrncpy(e->name, names[i], sizeof(e->name)));
-      PetscCall(PetscSNPrintf(event, sizeof(event), "ClothEffect_%s", names[i]));
-      PetscCall(PetscLogEventRegister(event, CLOTH_CLASSID, &e->event));
-      PetscCall(registry[k - 1].create(cloth, e));
-      *tail = e;
-      tail  = &e->next;
-    }
+    if (!ierr) ierr = AddEffect(cloth, names[i], list, &tail);
     PetscCall(PetscFree(names[i]));
   }
+  PetscCall(ierr);
   PetscFunctionReturn(0);
 }
 

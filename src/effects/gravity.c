@@ -30,13 +30,13 @@ PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&grav));
+  e->ctx     = grav; /* ClothEffectsDestroy frees it, whatever fails below */
   grav->g[2] = -9.81;
   PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Gravity effect", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "gx,gy,gz",
                              grav->g, NULL));
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
-  e->ctx       = grav;
   e->addforces = AddForces_Gravity;
   e->energy    = Energy_Gravity;
   PetscFunctionReturn(0);

@@ -40,6 +40,7 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&plane));
+  e->ctx          = plane; /* ClothEffectsDestroy frees it, whatever fails below */
   plane->point[2] = -1.5;
   plane->n[2]     = 1;
   PetscOptionsBegin(comm, NULL, "Plane collider", "Cloth");
@@ -52,7 +53,6 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   len = PetscSqrtReal(plane->n[0] * plane->n[0] + plane->n[1] * plane->n[1] + plane->n[2] * plane->n[2]);
   PetscCheck(len > 0 && !PetscIsInfOrNanReal(len), comm, PETSC_ERR_USER_INPUT, "-hc_plane_normal must be a finite, non-zero vector");
   for (PetscInt k = 0; k < 3; k++) plane->n[k] /= len;
-  e->ctx       = plane;
   e->clearance = Clearance_Plane;
   e->friction  = plane->contact.friction;
   e->shape     = Shape_Plane;

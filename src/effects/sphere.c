@@ -40,6 +40,7 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&sphere));
+  e->ctx            = sphere; /* ClothEffectsDestroy frees it, whatever fails below */
   sphere->center[0] = 0.5;
   sphere->center[1] = 0.0;
   sphere->center[2] = -0.8;
@@ -50,7 +51,6 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "sphere", &sphere->contact));
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
-  e->ctx       = sphere;
   e->clearance = Clearance_Sphere;
   e->friction  = sphere->contact.friction;
   e->shape     = Shape_Sphere;

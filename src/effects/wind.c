@@ -97,6 +97,7 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&wind));
+  e->ctx      = wind; /* ClothEffectsDestroy frees it, whatever fails below */
   wind->w0[0] = 0;
   wind->w0[1] = 5;
   wind->c     = 0.5;
@@ -111,7 +112,6 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
   PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_wind_implicit", "Put the wind's velocity Jacobian into the implicit rows", &wind->implicit, NULL));
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(PetscObjectComm((PetscObject)cloth)));
-  e->ctx         = wind;
   e->addforces   = AddForces_Wind;
   e->addjacobian = wind->implicit ? AddJacobian_Wind : NULL;
   PetscFunctionReturn(0);

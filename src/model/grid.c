@@ -78,7 +78,7 @@ PetscErrorCode ClothMeshCreateGrid(Cloth cloth, ClothMesh *mesh)
 PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
 {
   const PetscInt nx = cloth->shape.nx, ny = cloth->shape.ny;
-  char          *names, *tok, *save = NULL;
+  char           names[sizeof(cloth->pins.names)], *tok, *save = NULL; /* a copy on the stack: a rejected name leaves nothing allocated */
   const struct {
     const char *name;
     PetscInt    i0, i1, j0, j1;
@@ -95,7 +95,7 @@ PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
   };
 
   PetscFunctionBegin;
-  PetscCall(PetscStrallocpy(cloth->pins.names, &names));
+  PetscCall(PetscStrncpy(names, cloth->pins.names, sizeof(names)));
   for (tok = strtok_r(names, ", ", &save); tok; tok = strtok_r(NULL, ", ", &save)) {
     PetscBool match = PETSC_FALSE;
     PetscInt  k;
@@ -112,7 +112,6 @@ PetscErrorCode ClothMeshApplyPins(Cloth cloth, ClothMesh *mesh)
     for (PetscInt j = j0; j <= j1; j++)
       for (PetscInt i = i0; i <= i1; i++) mesh->pinned[j * nx + i] = PETSC_TRUE;
   }
-  PetscCall(PetscFree(names));
   for (PetscInt p = 0; p < cloth->pins.n; p++) {
     const PetscInt q = cloth->pins.indices[p];
 

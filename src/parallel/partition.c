@@ -37,11 +37,11 @@ static PetscErrorCode MetisParts(Cloth cloth, PetscMPIInt nparts, PetscInt part[
   if (cloth->layout.partitioner == CLOTH_PARTITION_METIS_RECURSIVE)
     status = METIS_PartGraphRecursive(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
   else status = METIS_PartGraphKway(&nv, &ncon, xadj, adj, NULL, NULL, NULL, &np_, NULL, NULL, options, &cut, where);
-  PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS failed to partition %" PetscInt_FMT " particles into %d parts (status %d)", mesh->np,
-             nparts, status);
-  for (PetscInt p = 0; p < mesh->np; p++) part[p] = where[p];
+  for (PetscInt p = 0; status == METIS_OK && p < mesh->np; p++) part[p] = where[p];
   PetscCall(PetscFree3(xadj, adj, where));
   PetscCall(PetscFree(deg));
+  PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS failed to partition %" PetscInt_FMT " particles into %d parts (status %d)", mesh->np,
+             nparts, status);
   PetscFunctionReturn(0);
 }
 
