@@ -567,9 +567,9 @@ PetscErrorCode ClothOutputStep(Cloth cloth)
 /* The last rows and the mark (a run that ended well), then the file, closed even when they fail */
 static PetscErrorCode CloseFile(Cloth cloth, PetscBool complete)
 {
-  struct _ClothOutput *out = cloth->out;
-  int                  one = 1;
-  PetscErrorCode       ierr;
+  struct _ClothOutput *out  = cloth->out;
+  int                  one  = 1;
+  PetscErrorCode       ierr = 0;
   herr_t               closed;
 
   PetscFunctionBegin;
