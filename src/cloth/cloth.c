@@ -339,7 +339,8 @@ PetscErrorCode ClothSetUp(Cloth cloth)
 
 PetscErrorCode ClothDestroy(Cloth *cloth)
 {
-  Cloth c;
+  Cloth          c;
+  PetscErrorCode ierr = 0;
 
   PetscFunctionBegin;
   if (!*cloth) PetscFunctionReturn(0);
@@ -349,7 +350,8 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
     *cloth = NULL;
     PetscFunctionReturn(0);
   }
-  if (c->out) PetscCall(ClothOutputClose(c, PETSC_FALSE));
+  /* after a failed run the file may fail to close too: everything else is freed all the same */
+  if (c->out) ierr = ClothOutputClose(c, PETSC_FALSE);
   if (c->ops->destroy) PetscCall(c->ops->destroy(c));
   PetscCall(ClothMeshDestroy(&c->mesh));
   PetscCall(ClothLayoutDestroy(&c->layout));
@@ -367,5 +369,6 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(ClothBlowupDestroy(&c->blowup));
   PetscCall(ClothEffectsDestroy(c));
   PetscCall(PetscHeaderDestroy(cloth));
+  PetscCall(ierr);
   PetscFunctionReturn(0);
 }
