@@ -153,9 +153,9 @@ FUZZ = settings(max_examples=FUZZ_EXAMPLES, deadline=None, derandomize=True, dat
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
-# A value PETSc itself cannot parse (-hc_origin 1,x,0) raises inside the options helper, between
-# PetscOptionsBegin and PetscOptionsEnd, which leaks PETSc's block (its title and a token): src/options.c,
-# being rewritten by another change, must record it and raise after PetscOptionsEnd as it does for range errors
+# A value PETSc itself cannot parse (-hc_origin 1,x,0) used to raise inside PETSc's parser, between
+# PetscOptionsBegin and PetscOptionsEnd, and leak PETSc's block (its title and a token); the option
+# helpers (src/options.c) now refuse it before PETSc parses it and raise after PetscOptionsEnd
 
 
 def test_unparsable_value(tmp_path, checked_runs):
