@@ -12,6 +12,7 @@ pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
 # Debian's PETSc.pc names neither HDF5 nor MPI: take them on their own
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-openmpi)
 pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib) # the datasets' checksums (src/io/h5io.c)
 find_package(MPI REQUIRED COMPONENTS C)
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
@@ -22,7 +23,7 @@ file(GLOB HYCLOTH_SOURCES CONFIGURE_DEPENDS
   src/contact/*.c src/system/*.c src/integrators/*.c src/io/*.c)
 add_library(hycloth SHARED ${HYCLOTH_SOURCES})
 target_include_directories(hycloth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src PRIVATE ${METIS_INCLUDE_DIR})
-target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 PkgConfig::YAML ${METIS_LIBRARY} m)
+target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 PkgConfig::YAML PkgConfig::ZLIB ${METIS_LIBRARY} m)
 target_compile_options(hycloth PRIVATE -Wall -Wno-unused-parameter -Werror=implicit-function-declaration)
 
 add_executable(hycloth_exe src/main.c)

@@ -3,7 +3,11 @@
     python -m hycloth render run.h5 -o frame.png [--step K] [--color strain|implicit|rank|plain]
     python -m hycloth render run.h5 --movie run.gif [--every N] [--fps F]
     python -m hycloth plot run.h5 -o stats.png
-    python -m hycloth info run.h5"""
+    python -m hycloth info run.h5 [--no-verify]
+
+A file that cannot be read (not hycloth output, truncated, damaged: its checksums do not match)
+gives one line naming it and what could not be read, and exit status 1; a reader that goes away
+(`info run.h5 | head -1`) ends it quietly with status 141, as SIGPIPE ends other tools."""
 import argparse
 import os
 import sys
@@ -14,7 +18,7 @@ EXAMPLES = """examples:
   python -m hycloth render run.h5 -o f.png --step 100 --color plain
   python -m hycloth render run.h5 --movie run.gif --every 2    every other output step
   python -m hycloth plot run.h5 -o stats.png                   energy, implicit share, KSP iterations
-  python -m hycloth info run.h5
+  python -m hycloth info run.h5                                and checks every dataset's checksum
 Each command has its own --help."""
 
 
@@ -104,7 +108,17 @@ def command_plot(args):
 
 def command_info(args):
     with open_results(args.file, True) as results:
-        print(results.summary())
+        # read the whole file first: a damaged one says so, and prints no summary
+        datasets = None if args.no_verify else results.verify()
+        lines = [results.summary()]
+    if datasets is None:
+        lines.append("  checksums: not verified (--no-verify)")
+    elif results.checksummed:
+        lines.append(f"  checksums: all {datasets} datasets read and match their CRC-32")
+    else:
+        lines.append(f"  checksums: none (written by a hycloth before checksums): {datasets} datasets read, "
+                     f"but damage to their data cannot be detected")
+    print("\n".join(lines))
 
 
 def parser():
@@ -150,16 +164,28 @@ def parser():
     info = commands.add_parser("info", help="print a summary of an output file",
                                description="Print the size, integrator, steps and a few statistics of a run.")
     info.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
+    info.add_argument("--no-verify", action="store_true",
+                      help="do not read the whole file to check every dataset's checksum (for a large file)")
     info.set_defaults(run=command_info)
     return top
 
 
 def main(argv=None):
-    args = parser().parse_args(argv)
+    from .results import ResultsError
+
+    command = "?"
     try:
+        args = parser().parse_args(argv)
+        command = args.command
         args.run(args)
-    except CommandError as e:
-        print(f"{PROG} {args.command}: error: {e}", file=sys.stderr)
+        sys.stdout.flush()  # a reader that went away shows here, not at exit
+    except BrokenPipeError:
+        # `info run.h5 | head -1`: nobody reads the rest; say nothing more, and let the exit flush
+        # write into /dev/null rather than raise again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except (CommandError, ResultsError) as e:  # ResultsError: a damaged file read past the first checks
+        print(f"{PROG} {command}: error: {e}", file=sys.stderr)
         return 1
     return 0
 

@@ -1,9 +1,16 @@
 """hycloth.open: a run's HDF5 output read with h5py, no MPI or PETSc needed (docs/output.md).
 
 Every array is in input particle order, as the file stores it. The file stays open while the
-Results object lives (steps are read when asked for): close() it, or use `with`."""
+Results object lives (steps are read when asked for): close() it, or use `with`.
+
+A damaged file gives ResultsError naming the file and what could not be read, never h5py's own
+errors: every dataset is checked against its checksum (attribute crc32) when it is read, and
+verify() reads them all."""
+import contextlib
+import functools
 import os
 import re
+import zlib
 
 import h5py
 import numpy as np
@@ -14,10 +21,60 @@ MESH_DATASETS = ("rest_position", "mass", "springs", "spring_family", "pinned")
 # the display faces: quads for a grid or an all-quad mesh file, triangles for any other mesh
 FACE_DATASETS = {"quads": 4, "triangles": 3}
 ROOT_ATTRIBUTES = ("complete", "particles", "integrator", "dt", "steps", "output_every", "ranks", "options")
+# every dataset's attribute: zlib's CRC-32 of its data as stored (docs/output.md); the root
+# attribute checksum names it in files that have them (hycloth wrote none before)
+CHECKSUM = "crc32"
+# what h5py raises on a damaged file: OSError for HDF5's own errors (a checksum of its metadata,
+# a bad address, a truncated read), RuntimeError, KeyError and ValueError for objects it cannot
+# open or decode, TypeError for a datatype it cannot map
+HDF5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError)
 
 
 class ResultsError(ValueError):
     """A file that is not hycloth output, or is truncated, damaged or incomplete."""
+
+
+@contextlib.contextmanager
+def reading(path, what):
+    """HDF5 errors inside become a ResultsError saying the file is damaged and what could not be
+    read; a ResultsError passes as it is."""
+    try:
+        yield
+    except ResultsError:
+        raise
+    except HDF5_ERRORS as e:
+        detail = str(e).strip() or type(e).__name__
+        raise ResultsError(f"{path} is damaged: cannot read {what} ({detail})") from None
+
+
+def guarded(what):
+    """A Results method or property whose HDF5 errors become ResultsError naming the file and
+    `what` it was reading."""
+    def wrap(method):
+        @functools.wraps(method)
+        def inner(self, *args, **kwargs):
+            with reading(self.path, what):
+                return method(self, *args, **kwargs)
+        return inner
+    return wrap
+
+
+def read_checked(path, dataset, required):
+    """A dataset's data, after checking it against its checksum; ResultsError naming the file and
+    the dataset if it cannot be read or does not match. A dataset without a checksum passes
+    unless `required` (the file says its datasets have them)."""
+    with reading(path, f"the dataset {dataset.name}"):
+        name = dataset.name
+        data = dataset[()]
+        stored = dataset.attrs.get(CHECKSUM)
+    if stored is None:
+        if required:
+            raise ResultsError(f"{path} is damaged: the dataset {name} has no checksum (attribute {CHECKSUM}), "
+                               f"which every dataset of this file should have")
+    elif zlib.crc32(np.ascontiguousarray(data)) != int(stored):
+        raise ResultsError(f"{path} is damaged: the data of {name} does not match its checksum "
+                           f"(attribute {CHECKSUM}); the file cannot be trusted")
+    return data
 
 
 def open(path, allow_incomplete=False):
@@ -63,14 +120,14 @@ class Mesh:
     spring_family (ns; 0 structural, 1 shear, 2 bending), faces (nf, face_size: 4 for /mesh/quads,
     3 for /mesh/triangles), pinned (indices). quads is faces when they are quads."""
 
-    def __init__(self, group):
+    def __init__(self, group, read=lambda dataset: dataset[()]):
         for name in MESH_DATASETS:
-            setattr(self, name, group[name][()])
+            setattr(self, name, read(group[name]))
         self.springs = self.springs.reshape(-1, 2)
         self.pinned = self.pinned.reshape(-1)
         name = next(name for name in FACE_DATASETS if name in group)
         self.face_size = FACE_DATASETS[name]
-        self.faces = group[name][()].reshape(-1, self.face_size)
+        self.faces = read(group[name]).reshape(-1, self.face_size)
 
     @property
     def quads(self):
@@ -105,12 +162,50 @@ class Results:
         self.path = os.fspath(path)
         self._file = open_hycloth_file(self.path)
         try:
+            with reading(self.path, "its root attributes"):
+                self.checksummed = "checksum" in self._file.attrs and text(self._file.attrs["checksum"]) == CHECKSUM
             self._check(allow_incomplete)
+            with reading(self.path, "/mesh"):
+                self.mesh = Mesh(self._file["mesh"], self._read)
+            self._check_indices()
         except BaseException:
             self._file.close()
             raise
-        self.mesh = Mesh(self._file["mesh"])
 
+    def _check_indices(self):
+        """Every particle index of /mesh names a particle: what a file without checksums can
+        still be checked for, so that its damage is a ResultsError, not an IndexError later."""
+        n = len(self.mesh.mass)
+        for name, index in (("springs", self.mesh.springs), ("spring_family", self.mesh.spring_family),
+                            (self.mesh.face_kind, self.mesh.faces), ("pinned", self.mesh.pinned)):
+            top = 3 if name == "spring_family" else n
+            if index.size and (index.min() < 0 or index.max() >= top):
+                raise ResultsError(f"{self.path} is damaged: /mesh/{name} holds values outside 0 to {top - 1}")
+
+    def _read(self, dataset):
+        """A dataset's data, checked against its checksum."""
+        return read_checked(self.path, dataset, self.checksummed)
+
+    def verify(self):
+        """Reads every dataset and attribute of the file, checking each dataset against its
+        checksum; ResultsError naming the first that cannot be read or does not match. Returns
+        the number of datasets read. (Files written before hycloth stored checksums have none:
+        only what HDF5 itself notices is found.)"""
+        found = []
+        with reading(self.path, "its list of groups and datasets"):
+            self._file.visititems(lambda name, item: found.append(name))
+        count = 0
+        for name in ["/"] + found:
+            with reading(self.path, name):
+                item = self._file[name]
+                for key in item.attrs:
+                    item.attrs[key]
+            if isinstance(item, h5py.Dataset):
+                self._read(item)
+                count += 1
+        return count
+
+    @guarded("the file's groups and datasets")
     def _check(self, allow_incomplete):
         f, path = self._file, self.path
         missing = [name for name in ROOT_ATTRIBUTES if name not in f.attrs]
@@ -141,36 +236,44 @@ class Results:
     # -- the run
 
     @property
+    @guarded("its root attributes")
     def attrs(self):
         """Every root attribute, strings as str."""
         return {name: attribute_value(value) for name, value in self._file.attrs.items()}
 
     @property
+    @guarded("the root attribute complete")
     def complete(self):
         return bool(self._file.attrs["complete"])
 
     @property
+    @guarded("the root attribute particles")
     def particles(self):
         return int(self._file.attrs["particles"])
 
     @property
+    @guarded("the root attribute integrator")
     def integrator(self):
         return text(self._file.attrs["integrator"])
 
     @property
+    @guarded("the root attribute dt")
     def dt(self):
         return float(self._file.attrs["dt"])
 
     @property
+    @guarded("the root attribute steps")
     def requested_steps(self):
         """-hc_steps of the run (the last output step, if it finished)."""
         return int(self._file.attrs["steps"])
 
     @property
+    @guarded("the root attribute ranks")
     def ranks(self):
         return int(self._file.attrs["ranks"])
 
     @property
+    @guarded("the root attribute options")
     def options_text(self):
         """The options of the run as PETSc listed them."""
         return text(self._file.attrs["options"])
@@ -181,6 +284,7 @@ class Results:
         return parse_options(self.options_text)
 
     @property
+    @guarded("the root attributes initial_*_energy")
     def initial_energies(self):
         """(kinetic, potential) of the initial state."""
         a = self._file.attrs
@@ -189,14 +293,17 @@ class Results:
     # -- steps
 
     @property
+    @guarded("the list of /steps")
     def steps(self):
         """The output steps, in order (0 is the initial state)."""
         return np.array(sorted(int(name) for name in self._file["steps"]))
 
     @property
+    @guarded("the times of /steps")
     def times(self):
         return np.array([float(self._group(k).attrs["time"]) for k in self.steps])
 
+    @guarded("/steps")
     def _group(self, step):
         name = f"{int(step):06d}"
         if name not in self._file["steps"]:
@@ -206,19 +313,28 @@ class Results:
             raise ResultsError(f"{self.path} has no output step {step}; it has steps {listed}")
         return self._file["steps"][name]
 
+    @guarded("the attribute step of an output step")
     def resolve_step(self, step=None):
         """The step number for `step`: None or -1 is the last output step."""
         return int(self.steps[-1]) if step is None or step == -1 else int(self._group(step).attrs["step"])
 
+    @guarded("the attribute time of an output step")
     def time(self, step=None):
         return float(self._group(self.resolve_step(step)).attrs["time"])
 
+    def _step_dataset(self, step, name):
+        """The checked data of /steps/NNNNNN/name."""
+        group = self._group(self.resolve_step(step))
+        with reading(self.path, f"{group.name}/{name}"):
+            dataset = group[name]
+        return self._read(dataset)
+
     def positions(self, step=None):
         """(np, 3) positions at an output step (default the last)."""
-        return self._group(self.resolve_step(step))["position"][()]
+        return self._step_dataset(step, "position")
 
     def velocities(self, step=None):
-        return self._group(self.resolve_step(step))["velocity"][()]
+        return self._step_dataset(step, "velocity")
 
     def all_positions(self):
         """(frames, np, 3): every output step, in the order of `steps`."""
@@ -227,6 +343,7 @@ class Results:
     def all_velocities(self):
         return np.stack([self.velocities(k) for k in self.steps])
 
+    @guarded("the datasets of /steps")
     def has_step_field(self, name):
         """Whether every output step stores the per-particle dataset `name` (e.g. rank, implicit)."""
         return all(name in group for group in self._file["steps"].values())
@@ -235,9 +352,11 @@ class Results:
         """A per-particle dataset of an output step beside position and velocity; ResultsError
         naming the dataset if the file does not store it."""
         group = self._group(self.resolve_step(step))
-        if name not in group:
+        with reading(self.path, group.name):
+            present = name in group
+        if not present:
             raise ResultsError(f"{self.path} has no dataset {group.name}/{name}")
-        return group[name][()]
+        return self._step_dataset(step, name)
 
     # -- per-step statistics
 
@@ -245,11 +364,14 @@ class Results:
     def stats(self):
         """The /stats table, one row per step (1 to N), as a NumPy structured array:
         stats['kinetic_energy'], stats['ksp_iterations'], ... (docs/output.md)."""
-        return self._file["stats"][()]
+        with reading(self.path, "/stats"):
+            dataset = self._file["stats"]
+        return self._read(dataset)
 
     # -- the scene
 
     @property
+    @guarded("/colliders")
     def colliders(self):
         """The colliders of the scene, as {name: {attribute or dataset: value}} (empty if the
         file has no /colliders)."""
@@ -259,16 +381,17 @@ class Results:
         for name, item in self._file["colliders"].items():
             entry = {k: attribute_value(v) for k, v in item.attrs.items()}
             if isinstance(item, h5py.Group):
-                entry.update({k: d[()] for k, d in item.items() if isinstance(d, h5py.Dataset)})
+                entry.update({k: self._read(d) for k, d in item.items() if isinstance(d, h5py.Dataset)})
             else:
-                entry["data"] = item[()]
+                entry["data"] = self._read(item)
             found[name] = entry
         return found
 
     # -- life
 
     def close(self):
-        self._file.close()
+        with contextlib.suppress(*HDF5_ERRORS):  # a damaged file still closes
+            self._file.close()
 
     def __enter__(self):
         return self
@@ -276,6 +399,7 @@ class Results:
     def __exit__(self, *exc):
         self.close()
 
+    @guarded("the summary's values")
     def summary(self):
         """A few lines about the run, as `python -m hycloth info` prints them."""
         counts = np.bincount(self.mesh.spring_family.astype(int), minlength=3)
@@ -319,12 +443,14 @@ def open_hycloth_file(path):
         raise ResultsError(f"{path} is {what}, so not hycloth output")
     try:
         f = h5py.File(path, "r")
-    except OSError as e:
+    except HDF5_ERRORS as e:
         raise ResultsError(f"{path} is an HDF5 file that cannot be opened, truncated or damaged: {e}") from None
     try:
-        fmt = text(f.attrs["format"]) if "format" in f.attrs else None
-    except Exception:
-        fmt = None
+        with reading(path, "its root attributes"):
+            fmt = text(f.attrs["format"]) if "format" in f.attrs else None
+    except ResultsError:
+        f.close()
+        raise
     if fmt is None or not fmt.startswith("hycloth "):
         f.close()
         raise ResultsError(f"{path} is not hycloth output: it is an HDF5 file without the root attribute format = '{FORMAT}'")

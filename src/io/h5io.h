@@ -25,5 +25,11 @@ PETSC_INTERN PetscErrorCode ClothH5ReadNatural(Cloth, const char[], hid_t, const
 PETSC_INTERN PetscErrorCode ClothH5ReadAttribute(Cloth, const char[], hid_t, const char[], hid_t, void *);
 PETSC_INTERN PetscErrorCode ClothH5ReadStringAttribute(Cloth, hid_t, const char[], char[], size_t);
 PETSC_INTERN hid_t          ClothH5FileAccess(Cloth);
+PETSC_INTERN PetscErrorCode ClothH5Checksum(Cloth, const void *, size_t, unsigned *);
+PETSC_INTERN PetscErrorCode ClothH5WriteChecksum(Cloth, const char[], hid_t, const void *, size_t);
+PETSC_INTERN PetscErrorCode ClothH5VerifyChecksum(Cloth, const char[], hid_t, const char[], const void *, size_t);
+
+/* The attribute of every dataset hycloth writes: zlib's CRC-32 of its data (docs/output.md) */
+#define CLOTH_H5_CHECKSUM "crc32"
 
 #endif

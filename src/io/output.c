@@ -4,6 +4,7 @@
      /mesh        rest_position, mass, springs, spring_family, quads or triangles, pinned (input order)
      /steps/NNNNNN/position, velocity (input order), attributes time, step
      /stats       one row per step (compound)
+   Every dataset carries its checksum (attribute crc32, h5io.c), written with its data.
    The root attribute `complete` is 0 until the run ends well; the file is flushed and the XDMF
    rewritten (write, then rename) after every output step, so a run that stops early leaves a
    file that opens, holds every step written so far, and says it is incomplete. */
@@ -27,18 +28,20 @@ typedef struct {
 } StatsRow;
 
 struct _ClothOutput {
-  hid_t      file, stats, stats_type;
+  hid_t      file, stats, stats_type, stats_file_type; /* rows in memory; as stored, packed */
   char       h5[PETSC_MAX_PATH_LEN], xmf[PETSC_MAX_PATH_LEN];
   PetscInt   nframes, maxframes, *frame_step;
   PetscReal *frame_time;
   StatsRow  *rows; /* written at the next output step */
   PetscInt   nrows, maxrows;
   hsize_t    stats_written;
+  PetscBool  stats_checked; /* /stats has a checksum (not in a file from before them) */
+  unsigned   stats_crc;     /* of the rows written */
 };
 
 #define OUTCHECK(call, what) ClothH5Check(cloth, call, cloth->out->h5, what)
 
-/* A dataset of rows x cols written whole by rank 0 (data NULL elsewhere) */
+/* A dataset of rows x cols written whole by rank 0 (data NULL elsewhere), with its checksum */
 static PetscErrorCode WriteRootDataset(Cloth cloth, hid_t group, const char *name, hid_t type, hsize_t rows, hsize_t cols, const void *data)
 {
   hsize_t     dims[2] = {rows, cols};
@@ -52,6 +55,7 @@ static PetscErrorCode WriteRootDataset(Cloth cloth, hid_t group, const char *nam
   OUTCHECK(dset, "create a dataset");
   if (!rank && rows) err = H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
   OUTCHECK(err, "write the mesh");
+  PetscCall(ClothH5WriteChecksum(cloth, cloth->out->h5, dset, data, rank ? 0 : rows * cols * H5Tget_size(type)));
   H5Dclose(dset);
   H5Sclose(space);
   PetscFunctionReturn(0);
@@ -143,6 +147,65 @@ static hid_t StatsType(void)
   return type;
 }
 
+/* A /stats row as the file stores it: the fields in their order without the struct's padding,
+   so that the checksum covers values only */
+static hid_t StatsFileType(hid_t type)
+{
+  const int n    = H5Tget_nmembers(type);
+  size_t    size = 0, offset = 0;
+  hid_t     packed;
+
+  for (int i = 0; i < n; i++) {
+    hid_t t = H5Tget_member_type(type, i);
+
+    size += H5Tget_size(t);
+    H5Tclose(t);
+  }
+  packed = H5Tcreate(H5T_COMPOUND, size);
+  for (int i = 0; i < n; i++) {
+    hid_t t    = H5Tget_member_type(type, i);
+    char *name = H5Tget_member_name(type, i);
+
+    H5Tinsert(packed, name, offset, t);
+    offset += H5Tget_size(t);
+    H5free_memory(name);
+    H5Tclose(t);
+  }
+  return packed;
+}
+
+/* Rows (rank 0's; none elsewhere) into the checksum of /stats, as the file stores them */
+static PetscErrorCode StatsChecksum(Cloth cloth, const StatsRow *rows, size_t n)
+{
+  struct _ClothOutput *out  = cloth->out;
+  const size_t         size = H5Tget_size(out->stats_file_type);
+  char                *buf, *bkg;
+  PetscMPIInt          rank;
+  herr_t               err = 0;
+
+  PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
+  if (rank) n = 0;
+  PetscCall(PetscMalloc1(n * sizeof(StatsRow) + 1, &buf));
+  PetscCall(PetscCalloc1(n * sizeof(StatsRow) + 1, &bkg));
+  if (n) {
+    PetscCall(PetscArraycpy(buf, (const char *)rows, n * sizeof(StatsRow)));
+    err = H5Tconvert(out->stats_type, out->stats_file_type, n, buf, bkg, H5P_DEFAULT);
+  }
+  OUTCHECK(err, "pack the /stats rows");
+  PetscCall(ClothH5Checksum(cloth, buf, n * size, &out->stats_crc));
+  PetscCall(PetscFree(bkg));
+  PetscCall(PetscFree(buf));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode WriteStatsChecksum(Cloth cloth)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->stats, CLOTH_H5_CHECKSUM, H5T_NATIVE_UINT, &cloth->out->stats_crc));
+  PetscFunctionReturn(0);
+}
+
 /* -hc_restart, and -hc_output is already there: the file of the run being resumed. It must hold
    the checkpoint's step; the steps after it (written after the checkpoint, before the run stopped)
    and their stats rows are dropped, and the run goes on appending, so that the file ends up as
@@ -181,7 +244,8 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   out->stats      = H5Dopen2(out->file, "stats", H5P_DEFAULT);
   out->stats_type = StatsType();
   OUTCHECK(out->stats, "open /stats");
-  space = H5Dget_space(out->stats);
+  out->stats_file_type = H5Dget_type(out->stats);
+  space                = H5Dget_space(out->stats);
   H5Sget_simple_extent_dims(space, &nstats, NULL);
   H5Sclose(space);
   PetscCall(PetscMalloc1(nstats + 1, &rowstep));
@@ -194,7 +258,21 @@ static PetscErrorCode OutputReopen(Cloth cloth)
   PetscCall(PetscFree(rowstep));
   PetscCheck(last == ckpt, comm, PETSC_ERR_FILE_UNEXPECTED,
              "-hc_output %s: its /stats stop at step %d, before step %" PetscInt_FMT " of the checkpoint: give -hc_output another name", out->h5, last, ckpt);
+  if (H5Aexists(out->stats, CLOTH_H5_CHECKSUM) > 0) { /* the rows are checked; those kept go on in the checksum */
+    const size_t size = H5Tget_size(out->stats_file_type);
+    PetscMPIInt  rank;
+    char        *raw;
+
+    PetscCallMPI(MPI_Comm_rank(comm, &rank));
+    PetscCall(PetscMalloc1(nstats * size + 1, &raw));
+    if (nstats) OUTCHECK(H5Dread(out->stats, out->stats_file_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, raw), "read /stats");
+    PetscCall(ClothH5VerifyChecksum(cloth, out->h5, out->stats, "/stats", raw, rank ? 0 : nstats * size));
+    PetscCall(ClothH5Checksum(cloth, raw, rank ? 0 : keep * size, &out->stats_crc));
+    PetscCall(PetscFree(raw));
+    out->stats_checked = PETSC_TRUE;
+  }
   OUTCHECK(H5Dset_extent(out->stats, &keep), "shorten /stats");
+  if (out->stats_checked) PetscCall(WriteStatsChecksum(cloth));
   out->stats_written = keep;
 
   /* the output steps: names sort as numbers (six digits) */
@@ -242,7 +320,7 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
 {
   MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
   hid_t       fapl, space, dcpl, group;
-  hsize_t     dims = 0, maxdims = H5S_UNLIMITED, chunk = 256;
+  hsize_t     dims = 0, maxdims = H5S_UNLIMITED, chunk = 64; /* rows: 5.6 KB, allocated whole */
   char       *options, *dot;
   PetscMPIInt size;
   int         zero = 0, value;
@@ -293,6 +371,7 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "options", options));
   PetscCall(PetscFree(options));
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "format", OUTPUT_FORMAT));
+  PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "checksum", CLOTH_H5_CHECKSUM));
   {
     const PetscInt first = PetscMax(0, cloth->run.restart_step);
 
@@ -322,12 +401,15 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   H5Gclose(group);
 
   /* /stats: an extendible table of compound rows */
-  cloth->out->stats_type = StatsType();
-  space                  = H5Screate_simple(1, &dims, &maxdims);
-  dcpl                   = H5Pcreate(H5P_DATASET_CREATE);
+  cloth->out->stats_type      = StatsType();
+  cloth->out->stats_file_type = StatsFileType(cloth->out->stats_type);
+  space                       = H5Screate_simple(1, &dims, &maxdims);
+  dcpl                        = H5Pcreate(H5P_DATASET_CREATE);
   H5Pset_chunk(dcpl, 1, &chunk);
-  cloth->out->stats = H5Dcreate2(cloth->out->file, "stats", cloth->out->stats_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  cloth->out->stats = H5Dcreate2(cloth->out->file, "stats", cloth->out->stats_file_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
   OUTCHECK(cloth->out->stats, "create /stats");
+  cloth->out->stats_checked = PETSC_TRUE;
+  PetscCall(WriteStatsChecksum(cloth)); /* of no rows yet */
   H5Pclose(dcpl);
   H5Sclose(space);
   PetscCall(PetscLogEventEnd(CLOTH_Output, cloth, 0, 0, 0));
@@ -389,6 +471,10 @@ static PetscErrorCode FlushStats(Cloth cloth)
     H5Sclose(fspace);
   }
   OUTCHECK(err, "write /stats");
+  if (out->stats_checked) {
+    PetscCall(StatsChecksum(cloth, out->rows, count));
+    PetscCall(WriteStatsChecksum(cloth));
+  }
   out->stats_written = total;
   out->nrows         = 0;
   PetscFunctionReturn(0);
@@ -448,6 +534,7 @@ static PetscErrorCode WriteParticleFields(Cloth cloth, hid_t group)
     dxpl = H5Pcreate(H5P_DATASET_XFER);
     H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE);
     OUTCHECK(H5Dwrite(dset, type, mspace, fspace, dxpl, buf), "write a step");
+    PetscCall(ClothH5WriteChecksum(cloth, cloth->out->h5, dset, buf, count * H5Tget_size(type)));
     H5Pclose(dxpl);
     H5Dclose(dset);
     H5Sclose(mspace);
@@ -572,6 +659,7 @@ PetscErrorCode ClothOutputClose(Cloth cloth, PetscBool complete)
   if (complete) PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, out->file, "complete", H5T_NATIVE_INT, &one));
   H5Dclose(out->stats);
   H5Tclose(out->stats_type);
+  H5Tclose(out->stats_file_type);
   OUTCHECK(H5Fclose(out->file), "close the file");
   if (complete) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "Wrote %s and %s (%" PetscInt_FMT " frames)\n", out->h5, out->xmf, out->nframes));
   PetscCall(PetscFree(out->rows));
