@@ -199,6 +199,18 @@ def test_the_checksums_are_zlib_crc32_of_the_data(written):
         assert f.attrs["checksum"] == b"crc32"
 
 
+def test_a_resumed_run_keeps_its_checksums(written, tmp_path):
+    """A restart drops the steps and /stats rows after the checkpoint and appends: the checksums
+    follow (the output ran on to step 5 past a checkpoint at step 3, then resumed to step 9)."""
+    ranks = written[0]
+    run_hycloth(RUN + ["-hc_steps", 3, "-hc_output", "run.h5", "-hc_checkpoint", "ck.h5"], ranks, tmp_path)
+    run_hycloth(RUN + ["-hc_output", "run.h5"], ranks, tmp_path)
+    run_hycloth(RUN + ["-hc_steps", 9, "-hc_output", "run.h5", "-hc_restart", "ck.h5"], ranks, tmp_path)
+    with hycloth.open(tmp_path / "run.h5") as run:
+        assert run.attrs["restarts"] == 1 and list(run.stats["step"]) == list(range(1, 10))
+        assert run.checksummed and run.verify() == 7 + 1 + 10 * 5  # the mesh, /stats, steps 0 to 9
+
+
 def without_checksums(source, path):
     """The file as a hycloth from before checksums wrote it: HDF5's oldest format, no crc32
     attributes, no root attribute checksum."""
