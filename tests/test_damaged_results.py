@@ -244,15 +244,18 @@ def test_files_from_before_checksums_still_open(written, tmp_path, capsys):
     assert status == 0 and "checksums: all" in text and "match their CRC-32" in text
 
 
-def test_a_file_with_checksums_missing_one_is_refused(written, tmp_path):
+def test_a_dataset_added_by_another_tool_is_read_unchecked(written, tmp_path):
+    """h5py adds a dataset without a checksum to a file that has them: it reads (HDF5 checksums
+    the object headers, so damage cannot remove a crc32 attribute unnoticed)."""
     _, out, _, _ = written
-    path = tmp_path / "stripped.h5"
+    path = tmp_path / "annotated.h5"
     path.write_bytes(out.read_bytes())
     with h5py.File(path, "r+") as f:
-        del f["steps/000001/velocity"].attrs["crc32"]
+        del f["steps/000001/rank"]
+        f["steps/000001/rank"] = np.full(36, 7, dtype=np.int32)
     with hycloth.open(path) as run:
-        with pytest.raises(hycloth.ResultsError, match=r"stripped\.h5 is damaged: the dataset /steps/000001/velocity has no checksum"):
-            run.velocities(1)
+        assert run.checksummed and (run.step_field("rank", 1) == 7).all()
+        run.verify()
 
 
 def test_info_into_a_closed_pipe(written):

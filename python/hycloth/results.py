@@ -59,19 +59,16 @@ def guarded(what):
     return wrap
 
 
-def read_checked(path, dataset, required):
+def read_checked(path, dataset):
     """A dataset's data, after checking it against its checksum; ResultsError naming the file and
-    the dataset if it cannot be read or does not match. A dataset without a checksum passes
-    unless `required` (the file says its datasets have them)."""
+    the dataset if it cannot be read or does not match. A dataset without one (a file from
+    before checksums, or a dataset another tool added) is read as it is: HDF5 checksums the
+    object headers, so damage cannot remove the attribute without HDF5 noticing."""
     with reading(path, f"the dataset {dataset.name}"):
         name = dataset.name
         data = dataset[()]
         stored = dataset.attrs.get(CHECKSUM)
-    if stored is None:
-        if required:
-            raise ResultsError(f"{path} is damaged: the dataset {name} has no checksum (attribute {CHECKSUM}), "
-                               f"which every dataset of this file should have")
-    elif zlib.crc32(np.ascontiguousarray(data)) != int(stored):
+    if stored is not None and zlib.crc32(np.ascontiguousarray(data)) != int(stored):
         raise ResultsError(f"{path} is damaged: the data of {name} does not match its checksum "
                            f"(attribute {CHECKSUM}); the file cannot be trusted")
     return data
@@ -184,7 +181,7 @@ class Results:
 
     def _read(self, dataset):
         """A dataset's data, checked against its checksum."""
-        return read_checked(self.path, dataset, self.checksummed)
+        return read_checked(self.path, dataset)
 
     def verify(self):
         """Reads every dataset and attribute of the file, checking each dataset against its
