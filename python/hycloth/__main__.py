@@ -162,7 +162,8 @@ def parser():
     plot.set_defaults(run=command_plot)
 
     info = commands.add_parser("info", help="print a summary of an output file",
-                               description="Print the size, integrator, steps and a few statistics of a run.")
+                               description="Print the size, integrator, steps and a few statistics of a run, after reading "
+                                           "every dataset and checking it against its checksum (docs/output.md).")
     info.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
     info.add_argument("--no-verify", action="store_true",
                       help="do not read the whole file to check every dataset's checksum (for a large file)")
