@@ -1,7 +1,9 @@
-"""Output files hold no uninitialised bytes: the /stats rows are written as they are in memory,
-padding too (a C struct of ints and doubles), so the padding must be zeroed, or the file carries
-heap contents and two runs' files differ. Read here as stored on disk (the raw chunk, before any
-type conversion h5py would do)."""
+"""Output files hold no uninitialised bytes: the /stats rows come from a C struct of ints and
+doubles with padding, which once went into the file as it was in memory (heap contents, and two
+runs' files differed). The rows are zeroed before they are filled and stored packed (no padding in
+the file, so their checksum covers values only): read here as stored on disk (the raw chunk,
+before any type conversion h5py would do), two runs' rows are equal byte for byte but the wall
+times, and any padding the file type has is zero."""
 import h5py
 import numpy as np
 import pytest
@@ -38,7 +40,6 @@ def test_stats_rows_are_reproducible_bytes(tmp_path, ranks):
     b, _ = raw_rows(tmp_path / "b.h5")
     assert a.shape == (30, dtype.itemsize)
     pad = padding_columns(dtype)
-    assert len(pad) > 0, "the row has no padding: this test checks nothing"
     assert not a[:, pad].any() and not b[:, pad].any(), "padding bytes of /stats rows are not zero"
     wall = dtype.fields["wall_seconds"][1]
     keep = np.ones(dtype.itemsize, bool)

@@ -5,12 +5,14 @@ one as it was; bad restarts are refused by name and touch no file."""
 import hashlib
 import shutil
 import subprocess
+import sys
 import time
 
 import h5py
 import numpy as np
 import pytest
 
+import hycloth
 from hycloth import runs
 
 from conftest import h5_str, kill_run, petsc_error_message, run_hycloth
@@ -209,3 +211,7 @@ def test_what_a_restart_may_change_is_recorded(tmp_path):
         settings = dict(line.split(" ", 1) for line in h5_str(f.attrs["settings"]).splitlines())
         assert settings["hc_integrator"] == "hybrid" and settings["hc_effects"] == "gravity,wind,plane"
         assert settings["hc_wind_velocity"] == "3,1,0" and settings["hc_dt"] == "0.002"
+    info = subprocess.run([sys.executable, "-m", "hycloth", "info", tmp_path / "out.h5"], capture_output=True, text=True, check=True).stdout
+    assert "resumed at step 30: -hc_ksp_fallback none (was cg), -hc_steps 40 (was 30), ranks 2 (was 1)" in info
+    with hycloth.open(tmp_path / "out.h5") as results:
+        assert results.settings["hc_integrator"] == "hybrid" and len(results.resumed) == 2

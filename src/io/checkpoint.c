@@ -19,7 +19,7 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
   char        tmp[PETSC_MAX_PATH_LEN + 8];
   const char *path = cloth->run.checkpoint;
-  hid_t       fapl, file;
+  hid_t       fapl, fcpl, file;
   PetscMPIInt rank, size;
   int         ranks, failed = 0;
   double      t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale;
@@ -31,7 +31,9 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", path));
   fapl = ClothH5FileAccess(cloth);
-  file = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  fcpl = ClothH5FileCreation();
+  file = H5Fcreate(tmp, H5F_ACC_TRUNC, fcpl, fapl);
+  H5Pclose(fcpl);
   H5Pclose(fapl);
   PetscCheck(file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_checkpoint %s: cannot create %s (does its directory exist, is it writable?)", path, tmp);
   ranks = size;
