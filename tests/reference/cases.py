@@ -9,7 +9,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 MESHES = REPO / "meshes"
-SCENES = sorted(p.stem for p in MESHES.glob("*.yaml"))
+# the scenes of meshes/ when the references were made (a scene added later has no reference: its
+# own tests cover it, and a reference made for it would record the code as it is now)
+SCENES = ["drape_25x9", "drape_32x32", "flag", "flag_hem", "hanging", "pendulum", "sphere_drape", "tablecloth"]
 INTEGRATORS = ["explicit", "rk4", "implicit", "hybrid"]
 STEPS = 100
 
