@@ -4,7 +4,9 @@ choices are errors naming the option and the value as given (and, from a scene f
 the line), on the command line, in YAML and from Python; nothing is written. A bare flag is true,
 as in PETSc. Scene files that PETSc would read silently wrong (a key given twice, an hc_ key
 holding a mapping, more than one document, a list for a scene) are refused with the line."""
-import hycloth
+import subprocess
+import sys
+
 import pytest
 from hycloth import runs
 
@@ -138,10 +140,13 @@ def test_scene_values_that_are_fine_still_run(tmp_path):
     ({"hc_steps": 2**32 + 5}, "-hc_steps 4294967301 is out of range"),
     ({"hc_dt": "abc"}, "-hc_dt must be a number, not 'abc'"),
 ], ids=["none", "empty_output", "wrap", "word"])
-def test_python_options_are_checked_alike(tmp_path, monkeypatch, options, shown):
-    monkeypatch.chdir(tmp_path)
-    with pytest.raises(hycloth.Error) as caught:
-        cloth = hycloth.Cloth(options={"hc_nx": 6, "hc_ny": 6, "hc_steps": 2, **options})
-        cloth.destroy()
-    assert shown in str(caught.value)
+def test_python_options_are_checked_alike(tmp_path, options, shown):
+    # in a process of its own: MPI started in pytest's process would leave its environment to the
+    # mpiexec runs of later tests
+    script = ("import hycloth\n"
+              f"try:\n    hycloth.Cloth(options={{'hc_nx': 6, 'hc_ny': 6, 'hc_steps': 2, **{options!r}}}).destroy()\n"
+              "except hycloth.Error as e:\n    print('refused:', e)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "refused:" in proc.stdout and shown in proc.stdout, proc.stdout + proc.stderr[-2000:]
     assert not list(tmp_path.iterdir()), "a refused cloth wrote a file"
