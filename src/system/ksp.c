@@ -87,6 +87,32 @@ static PetscErrorCode ConvergedTolerance(KSP ksp, PetscInt it, PetscReal rnorm, 
   PetscFunctionReturn(0);
 }
 
+/* -mat_type sbaij stores the upper triangle only, and PETSc 3.18 has no SOR sweep on it with 3x3
+   blocks ("SSOR for block size > 1 is not yet implemented", deep inside the first solve): say so at
+   set-up, with what works, for the solver and for the CG fallback (which sweeps SOR too) */
+static PetscErrorCode CheckMatType(Cloth cloth, PC pc)
+{
+  char      type[256] = "";
+  PetscBool given, sbaij, sor, fallback_pc;
+
+  PetscFunctionBegin;
+  PetscCall(PetscOptionsGetString(NULL, NULL, "-mat_type", type, sizeof(type), &given));
+  if (!given) PetscFunctionReturn(0);
+  PetscCall(PetscStrendswith(type, "sbaij", &sbaij));
+  if (!sbaij) PetscFunctionReturn(0);
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCSOR, &sor));
+  PetscCheck(!sor, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+             "-mat_type %s has no SOR sweep with 3x3 blocks in PETSc 3.18, and SOR is this run's preconditioner: give -pc_type jacobi, icc, cholesky or gamg "
+             "with it, or keep -mat_type aij (the default) or baij for SOR",
+             type);
+  PetscCall(PetscOptionsHasName(NULL, "hc_fallback_", "-pc_type", &fallback_pc));
+  PetscCheck(!cloth->system->fallback || fallback_pc, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
+             "-mat_type %s has no SOR sweep with 3x3 blocks in PETSc 3.18, and the CG fallback of a failed solve sweeps SOR: give -hc_fallback_pc_type "
+             "(jacobi, icc, ...) or -hc_ksp_fallback none with it",
+             type);
+  PetscFunctionReturn(0);
+}
+
 /* The integrator's default solver, then the user's flags */
 PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
 {
@@ -123,6 +149,7 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
     for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(sweeps) && !chosen; k++) PetscCall(PetscOptionsHasName(NULL, NULL, sweeps[k], &chosen));
     if (cg && sor && !chosen) PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_SYMMETRIC_SWEEP));
   }
+  PetscCall(CheckMatType(cloth, pc));
   /* a norm is computed: honour the tolerance; -ksp_norm_type none keeps fixed sweeps */
   PetscCall(KSPGetNormType(ksp, &norm));
   if (norm != KSP_NORM_NONE) {
