@@ -30,6 +30,7 @@ PetscErrorCode ClothInitializePackage(void)
   ClothPackageInitialized = PETSC_TRUE;
   PetscCall(PetscClassIdRegister("Cloth", &CLOTH_CLASSID));
   PetscCall(ClothRegisterAll());
+  PetscCall(ClothPCRegisterHCMCSOR());
   /* the first step builds the matrix and the solver: a stage of its own keeps it out of the steady state */
   PetscCall(PetscLogStageRegister("Cloth first step", &CLOTH_StageFirst));
   PetscCall(PetscLogStageRegister("Cloth steps", &CLOTH_StageSteps));

@@ -93,6 +93,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatSetOption(cloth->system->A, MAT_ROW_ORIENTED, PETSC_FALSE));
   PetscCall(MatSetOption(cloth->system->A, MAT_SYMMETRIC, PETSC_TRUE));
   PetscCall(MatCreateVecs(cloth->system->A, &cloth->system->dv, &cloth->system->b));
+  PetscCall(ClothSystemComposeRowKeys(cloth)); /* -pc_type hcmcsor colours the rows by them (mcsor.c) */
   PetscCall(VecDuplicate(cloth->system->b, &cloth->system->r));
   PetscCall(KSPReset(cloth->system->ksp)); /* the size changes; type and options stay */
   PetscCall(KSPSetOperators(cloth->system->ksp, cloth->system->A, cloth->system->A));

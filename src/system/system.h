@@ -49,4 +49,9 @@ PETSC_INTERN PetscErrorCode ClothSystemSolveLocal(Cloth, ClothSolveReport *);
 PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
 
+/* -pc_type hcmcsor: multicolour block SOR, Gauss-Seidel across ranks (mcsor.c) */
+#define PCHCMCSOR "hcmcsor"
+PETSC_INTERN PetscErrorCode ClothPCRegisterHCMCSOR(void);
+PETSC_INTERN PetscErrorCode ClothSystemComposeRowKeys(Cloth);
+
 #endif
