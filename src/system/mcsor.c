@@ -187,8 +187,8 @@ static PetscErrorCode ColorKeyed(PC_HCMCSOR *mc, Mat P, Vec rowvec, Vec ghostvec
 {
   MPI_Comm     comm;
   Vec          keys = NULL;
-  PetscReal   *w, *gw;
-  PetscInt     rstart, left, used[64];
+  PetscReal   *w, *gw, *sorted;
+  PetscInt     rstart, left, used[64], *perm;
   PetscScalar *a;
 
   PetscFunctionBegin;
@@ -222,14 +222,21 @@ static PetscErrorCode ColorKeyed(PC_HCMCSOR *mc, Mat P, Vec rowvec, Vec ghostvec
   }
   for (PetscInt i = 0; i < mc->nb; i++) color[i] = -1;
   for (PetscInt g = 0; g < mc->ng; g++) gcolor[g] = -1;
+  PetscCall(PetscMalloc2(mc->nb + 1, &perm, mc->nb + 1, &sorted));
+  for (PetscInt i = 0; i < mc->nb; i++) {
+    perm[i]   = i;
+    sorted[i] = w[i];
+  }
+  PetscCall(PetscSortRealWithPermutation(mc->nb, sorted, perm));
   for (PetscInt round = 0;; round++) {
     PetscBool progress = PETSC_TRUE;
 
     while (progress) { /* local passes until no row can go on without its ghosts' news */
       progress = PETSC_FALSE;
-      for (PetscInt i = 0; i < mc->nb; i++) {
-        PetscBool ready = PETSC_TRUE;
-        PetscInt  c;
+      for (PetscInt k = mc->nb - 1; k >= 0; k--) { /* heaviest first: one pass colours all that waits on no ghost */
+        const PetscInt i     = perm[k];
+        PetscBool      ready = PETSC_TRUE;
+        PetscInt       c;
 
         if (color[i] >= 0) continue;
         for (PetscInt e = mc->bptr[i]; e < mc->bptr[i + 1] && ready; e++) {
@@ -258,6 +265,7 @@ static PetscErrorCode ColorKeyed(PC_HCMCSOR *mc, Mat P, Vec rowvec, Vec ghostvec
     PetscCall(Exchange(rowvec, ghostvec, sc, color, gcolor));
   }
   PetscCall(PetscFree2(w, gw));
+  PetscCall(PetscFree2(perm, sorted));
   PetscFunctionReturn(0);
 }
 
