@@ -74,7 +74,7 @@ def test_view_names_the_preconditioner(tmp_path):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["-mat_type", "sbaij"], ["-mat_type", "sbaij", "hcmcsor"]),
+    (["-mat_type", "sbaij", "-hc_ksp_fallback", "none"], ["-mat_type", "sbaij", "hcmcsor"]),  # (the fallback's SOR is refused first otherwise)
     (["-pc_hcmcsor_omega", "2.5"], ["-pc_hcmcsor_omega", "2.5"]),
     (["-pc_hcmcsor_its", "0"], ["-pc_hcmcsor_its"]),
     (["-pc_hcmcsor_coloring", "rainbow"], ["-pc_hcmcsor_coloring", "rainbow"]),
