@@ -1,0 +1,106 @@
+"""Benchmark, not a test (issue 14): the stiff drape (meshes/stiff_drape.yaml) under the solvers
+the binary accepts today, side by side in one run: simulated seconds per wall second (h over the
+mean wall time of a step, the first step left out: it builds the matrix and the solver), steps per
+second, KSP iterations per step, the final largest structural strain, and how far the final
+positions are from those of the run solved exactly (a direct Cholesky solve, same h), as a
+fraction of the cloth's size (1 m). Writes docs/solver.md.
+    scripts/solver_bench [--sizes 32,64,128] [--steps-of N:STEPS,...] [--ranks 1,2] [--quick]
+The targets of issue 14 (defaults, h = 1/30, 2 ranks): 11, 2.4, 0.65, 0.2 simulated s per wall s
+at N = 32, 64, 128, 256, within 1% of the cloth's size of the direct-solve trajectory."""
+import argparse
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+from hycloth import runs
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE = ["-options_file_yaml", str(REPO / "meshes" / "stiff_drape.yaml")]
+TARGETS = {32: 11, 64: 2.4, 128: 0.65, 256: 0.2}
+# (name, options): what a user can give today; "direct" is the reference the others are measured against
+SOLVERS = [
+    ("default", []),
+    ("cg+jacobi", ["-ksp_type", "cg", "-pc_type", "jacobi", "-ksp_max_it", 10000]),
+    ("cg+ml", ["-ksp_type", "cg", "-pc_type", "ml", "-ksp_max_it", 10000]),
+    ("cg+gamg", ["-ksp_type", "cg", "-pc_type", "gamg", "-ksp_max_it", 10000]),
+    ("cg+hcmcsor", ["-ksp_type", "cg", "-pc_type", "hcmcsor", "-pc_hcmcsor_symmetric", "-ksp_max_it", 10000]),
+    ("direct", None),  # Cholesky: CHOLMOD on one rank, MUMPS across ranks
+]
+
+
+def direct(ranks):
+    return ["-ksp_type", "preonly", "-pc_type", "cholesky", "-pc_factor_mat_solver_type", "cholmod" if ranks == 1 else "mumps",
+            "-hc_initial_guess", "zero"]
+
+
+def run(work, n, h, steps, ranks, options):
+    out = work / "run.h5"
+    out.unlink(missing_ok=True)
+    args = SCENE + ["-hc_nx", n, "-hc_ny", n, "-hc_dt", repr(h), "-hc_steps", steps, "-hc_output", out,
+                    "-hc_output_every", steps, "-hc_progress", "false", "-hc_ksp_fail", "warn"] + options
+    result = runs.run(args, ranks, timeout=None)
+    if not result.ok:
+        return {"failed": result.error_line}
+    with h5py.File(out) as f:
+        stats = f["stats"][:]
+        x = f["steps"][f"{steps:06d}"]["position"][()]
+        springs, family, rest = f["mesh/springs"][()], f["mesh/spring_family"][()], f["mesh/rest_position"][()]
+    structural = springs[family == 0]
+    length = np.linalg.norm(x[structural[:, 0]] - x[structural[:, 1]], axis=1)
+    rest_length = np.linalg.norm(rest[structural[:, 0]] - rest[structural[:, 1]], axis=1)
+    wall = stats["wall_seconds"][1:].mean()
+    return {"rate": h / wall, "steps_per_s": 1 / wall, "its": stats["ksp_iterations"].mean(), "fallbacks": int(stats["ksp_fallbacks"].sum()),
+            "strain": (length / rest_length).max(), "x": x}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", default="32,64,128")
+    p.add_argument("--ranks", default="1,2")
+    p.add_argument("--steps-of", default="32:60,64:60,128:15,256:6", help="steps per size (N:STEPS): 60 steps of 1/30 s are the issue's 2 s")
+    p.add_argument("--quick", action="store_true", help="N = 16 and 8 steps only: checks the script runs")
+    args = p.parse_args()
+    sizes = [16] if args.quick else [int(s) for s in args.sizes.split(",")]
+    steps_of = {int(a): int(b) for a, b in (item.split(":") for item in args.steps_of.split(","))}
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for n in sizes:
+            steps = 8 if args.quick else steps_of.get(n, 10)
+            for h in (1 / 30, 1 / 60):
+                for ranks in (int(r) for r in args.ranks.split(",")):
+                    measured = {name: run(work, n, h, steps * (1 if h > 0.02 else 2), ranks, opts if opts is not None else direct(ranks))
+                                for name, opts in SOLVERS}
+                    ref = measured["direct"].get("x")
+                    for name, _ in SOLVERS:
+                        m = measured[name]
+                        if "failed" in m:
+                            row = (n, h, ranks, name, "failed: " + m["failed"][:80])
+                        else:
+                            dist = np.abs(m["x"] - ref).max() if ref is not None else float("nan")
+                            row = (n, h, ranks, name, f"{m['rate']:.3g}", f"{m['steps_per_s']:.3g}", f"{m['its']:.0f}", str(m["fallbacks"]),
+                                   f"{m['strain']:.3f}", f"{dist:.1e}")
+                        rows.append(row)
+                        print(" | ".join(str(c) if not isinstance(c, float) else f"1/{round(1 / c)}" for c in row), flush=True)
+    header = ("| N | h | ranks | solver | sim s / wall s | steps / s | KSP its / step | fallbacks | max strain | distance from direct (m) |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n")
+    table = "".join("| " + " | ".join(str(c) if not isinstance(c, float) else f"1/{round(1 / c)}" for c in row) + " |\n" for row in rows)
+    doc = REPO / "docs" / "solver.md"
+    if not args.quick:
+        doc.write_text(
+            "# Solvers on the stiff drape\n\n"
+            "Made by `scripts/solver_bench` (a benchmark, not a test; timings on this 2-core machine, noisy: compare within a row\n"
+            "group, measured one after the other in one run). The scene is `meshes/stiff_drape.yaml` (issue 14): N x N particles,\n"
+            "1 m square, 0.2 kg/m^2, ks = kc = 1000, kshear = 500, kbend = 0.01, no damping, pinned at two corners, falling flat\n"
+            "under gravity; every particle is implicit. Steps: 60 of 1/30 s (2 s) at N <= 64, fewer above (the default solver\n"
+            "takes seconds a step there), twice as many of 1/60 s. `default` is the hybrid's default today (Richardson + SOR, CG\n"
+            "fallback); `direct` (CHOLMOD on one rank, MUMPS on two) is the exactly solved step the distance is measured from\n"
+            "(the largest difference of a coordinate at the last step). KSP rtol is each solver's default (1e-6 here).\n\n"
+            "Issue 14's targets, defaults, h = 1/30, 2 ranks, simulated s per wall s: "
+            + ", ".join(f"{v} at N = {k}" for k, v in TARGETS.items()) + ".\n\n" + header + table)
+        print(f"Wrote {doc}")
+
+
+if __name__ == "__main__":
+    main()
