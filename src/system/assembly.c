@@ -95,8 +95,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatCreateVecs(cloth->system->A, &cloth->system->dv, &cloth->system->b));
   PetscCall(ClothSystemComposeRowKeys(cloth)); /* -pc_type hcmcsor colours the rows by them (mcsor.c) */
   PetscCall(VecDuplicate(cloth->system->b, &cloth->system->r));
-  PetscCall(KSPReset(cloth->system->ksp)); /* the size changes; type and options stay */
-  PetscCall(KSPSetOperators(cloth->system->ksp, cloth->system->A, cloth->system->A));
+  PetscCall(ClothSystemSetOperators(cloth, cloth->system->ksp, cloth->system->A, PETSC_TRUE)); /* the size changes */
   PetscCall(PetscFree5(dnnz, onnz, dnnzu, onnzu, fill));
   PetscFunctionReturn(0);
 }

@@ -158,3 +158,18 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
   }
   PetscFunctionReturn(0);
 }
+
+/* The KSP's new matrix. A new size needs KSPReset, which also drops the viewers that
+   KSPSetFromOptions made (-ksp_view, -ksp_view_pre, -ksp_view_final_residual, -ksp_converged_reason
+   and the like: they printed nothing): the options are read again after it (the type, tolerances
+   and everything else set on the KSP stay) */
+PetscErrorCode ClothSystemSetOperators(Cloth cloth, KSP ksp, Mat A, PetscBool resized)
+{
+  PetscFunctionBegin;
+  if (resized) {
+    PetscCall(KSPReset(ksp));
+    PetscCall(KSPSetFromOptions(ksp));
+  }
+  PetscCall(KSPSetOperators(ksp, A, A));
+  PetscFunctionReturn(0);
+}

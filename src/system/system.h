@@ -42,6 +42,7 @@ PETSC_INTERN PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *, Cloth)
 PETSC_INTERN PetscErrorCode ClothSystemSetUp(Cloth);
 PETSC_INTERN PetscErrorCode ClothSystemDestroy(ClothSystem *);
 PETSC_INTERN PetscErrorCode ClothSystemConfigureKSP(Cloth, KSP);
+PETSC_INTERN PetscErrorCode ClothSystemSetOperators(Cloth, KSP, Mat, PetscBool);
 PETSC_INTERN PetscErrorCode ClothSystemAssemble(Cloth, Vec, Vec, const PetscScalar *, Vec, PetscBool);
 PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec, ClothSolveReport *);
 PETSC_INTERN PetscErrorCode ClothSystemSolveAt(Cloth, Vec, Vec, Vec, Vec, PetscBool, Vec, ClothSolveReport *);
