@@ -208,7 +208,8 @@ static inline PetscBool ClothHasSystem(Cloth cloth)
   return (PetscBool)(cloth->ops->configureksp != NULL);
 }
 
-PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton;
+PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton,
+  CLOTH_Prealloc;
 
 /* ---- options (options.c): each reads, checks and documents one option kind, and records its key ---- */
 

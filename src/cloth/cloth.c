@@ -13,7 +13,7 @@
 
 PetscClassId  CLOTH_CLASSID;
 PetscLogStage CLOTH_StageFirst, CLOTH_StageSteps;
-PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton;
+PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton, CLOTH_Prealloc;
 
 const char *const        ClothSpringFamilies[]   = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
 static const char *const ClothOrient[]           = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
@@ -38,6 +38,7 @@ PetscErrorCode ClothInitializePackage(void)
   PetscCall(PetscLogEventRegister("ClothCriterion", CLOTH_CLASSID, &CLOTH_Criterion));
   PetscCall(PetscLogEventRegister("ClothSubregions", CLOTH_CLASSID, &CLOTH_Subregions));
   PetscCall(PetscLogEventRegister("ClothAssembly", CLOTH_CLASSID, &CLOTH_Assembly));
+  PetscCall(PetscLogEventRegister("ClothPrealloc", CLOTH_CLASSID, &CLOTH_Prealloc));
   PetscCall(PetscLogEventRegister("ClothSolve", CLOTH_CLASSID, &CLOTH_Solve));
   PetscCall(PetscLogEventRegister("ClothNewton", CLOTH_CLASSID, &CLOTH_Newton));
   PetscCall(PetscLogEventRegister("ClothGhostExch", CLOTH_CLASSID, &CLOTH_Ghost));

@@ -42,7 +42,7 @@ PetscErrorCode ClothAIJMapCreate(Cloth cloth)
   Mat             Ad, Ao;
   const PetscInt *garray;
   PetscBool       isaij;
-  PetscInt        rstart, cstart, cend, n = cloth->split->nrows_local;
+  PetscInt        rstart, cstart, cend, n = cloth->split->npattern_local;
 
   PetscFunctionBegin;
   PetscCall(PetscFree(cloth->system->aij_pos));
@@ -106,7 +106,7 @@ PetscErrorCode ClothAIJFill(Cloth cloth, PetscBool *done)
   const PetscInt *garray;
   PetscBool       isaij;
   PetscScalar    *ad, *ao = NULL;
-  PetscInt        nd, no = 0, nval = 9 * cloth->system->blk_ptr[cloth->split->nrows_local];
+  PetscInt        nd, no = 0, nval = 9 * cloth->system->blk_ptr[cloth->split->npattern_local];
 
   PetscFunctionBegin;
   *done = PETSC_FALSE;

@@ -1,24 +1,31 @@
 /* Assembly of the implicit system (METHOD.md eq. 5), over the implicit particles only:
      (M - h^2 df/dx - h df/dv) dv = h f + h^2 (df/dx) v
-   with only the implicit springs in df/dx and df/dv. Rows are 3x3 blocks, one per implicit
-   particle, numbered contiguously per rank (split/split.c). Explicit particles never reach the
-   KSP: their update dv = h f/m is exact for their diagonal rows. The matrix is rebuilt, with exact
-   preallocation, only when the set of implicit springs changes. */
+   with only the implicit springs in df/dx and df/dv. Rows are 3x3 blocks, numbered contiguously
+   per rank (split/split.c). Explicit particles never reach the KSP: their update dv = h f/m is
+   exact for their diagonal rows. The matrix is made for a pattern (split.c, -hc_system_pattern),
+   which may hold more rows and springs than this step's implicit ones: its other rows are inert
+   (m dv = 0, solved from dv = 0, so their residual is exactly zero and no KSP moves them) and its
+   explicit springs' blocks are zero, so every sum a sweep or a product makes over them gains only
+   exact zeros. Each step refills the values; a new matrix is made, preallocated exactly, only for a
+   new pattern (counted: ClothPrealloc). */
 #include "system.h"
 #include "split/split.h"
 #include "contact/contact.h"
 #include "effects/effect.h"
 #include "model/model.h"
 
-/* A new matrix for this step's implicit springs, preallocated exactly from them, and the block
-   rows each spring adds into */
+/* A new matrix for the split's new pattern (split.c), preallocated exactly from it, and the block
+   rows each spring of the pattern adds into */
 static PetscErrorCode CreateMatrix(Cloth cloth)
 {
-  const PetscInt nl = cloth->nlocal, n = cloth->split->nrows_local;
-  PetscInt      *dnnz, *onnz, *dnnzu, *onnzu, *fill, rstart, nblk;
-  PetscBool      inode_set, sbaij, aij;
+  const ClothSplit split = cloth->split;
+  const PetscInt   nl = cloth->nlocal, n = split->npattern_local, ns = cloth->springs.n;
+  PetscInt        *dnnz, *onnz, *dnnzu, *onnzu, *fill, rstart, nblk, *pslot;
+  PetscBool        inode_set, sbaij, aij;
 
   PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(CLOTH_Prealloc, cloth, 0, 0, 0));
+  cloth->system->npreallocs++;
   PetscCall(MatDestroy(&cloth->system->A));
   PetscCall(VecDestroy(&cloth->system->b));
   PetscCall(VecDestroy(&cloth->system->dv));
@@ -31,12 +38,12 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCallMPI(MPI_Scan(&n, &rstart, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   rstart -= n;
   for (PetscInt l = 0; l < nl; l++)
-    if (cloth->split->row[l] >= 0) dnnz[cloth->split->row[l] - rstart] = dnnzu[cloth->split->row[l] - rstart] = 1;
-  for (PetscInt s = 0; s < cloth->springs.n; s++) {
-    if (!cloth->split->implicit[s] || cloth->split->row[cloth->springs.ends[2 * s]] < 0 || cloth->split->row[cloth->springs.ends[2 * s + 1]] < 0) continue;
+    if (split->prow[l] >= 0) dnnz[split->prow[l] - rstart] = dnnzu[split->prow[l] - rstart] = 1;
+  for (PetscInt s = 0; s < ns; s++) {
+    if (!split->pspring[s] || split->prow[cloth->springs.ends[2 * s]] < 0 || split->prow[cloth->springs.ends[2 * s + 1]] < 0) continue;
     for (PetscInt e = 0; e < 2; e++) {
       const PetscInt p = cloth->springs.ends[2 * s + e], q = cloth->springs.ends[2 * s + 1 - e];
-      const PetscInt k = cloth->split->row[p] - rstart, upper = cloth->split->row[q] > cloth->split->row[p]; /* sbaij keeps the upper triangle */
+      const PetscInt k = split->prow[p] - rstart, upper = split->prow[q] > split->prow[p]; /* sbaij keeps the upper triangle */
 
       if (p >= nl) continue;
       if (q < nl) {
@@ -49,29 +56,30 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
     }
   }
 
-  /* block rows: the diagonal block first, then one block per implicit spring at the particle */
+  /* block rows: the diagonal block first, then one block per spring of the pattern at the particle */
   PetscCall(PetscMalloc1(n + 1, &cloth->system->blk_ptr));
   cloth->system->blk_ptr[0] = 0;
   for (PetscInt k = 0; k < n; k++) cloth->system->blk_ptr[k + 1] = cloth->system->blk_ptr[k] + dnnz[k] + onnz[k];
   nblk = cloth->system->blk_ptr[n];
-  PetscCall(PetscMalloc3(nblk, &cloth->system->blk_col, 4 * cloth->springs.n, &cloth->system->slot, 9 * nblk, &cloth->system->blk_val));
+  PetscCall(PetscMalloc3(nblk, &cloth->system->blk_col, 8 * ns, &cloth->system->slot, 9 * nblk, &cloth->system->blk_val));
+  pslot = cloth->system->pslot = cloth->system->slot + 4 * ns;
   for (PetscInt l = 0; l < nl; l++) {
-    const PetscInt r = cloth->split->row[l];
+    const PetscInt r = split->prow[l];
 
     if (r < 0) continue;
     cloth->system->blk_col[cloth->system->blk_ptr[r - rstart]] = r;
     fill[r - rstart]                                           = 1;
   }
-  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+  for (PetscInt s = 0; s < ns; s++) {
     for (PetscInt e = 0; e < 2; e++) {
       const PetscInt p = cloth->springs.ends[2 * s + e], q = cloth->springs.ends[2 * s + 1 - e];
-      const PetscInt rp = cloth->split->row[p], rq = cloth->split->row[q];
+      const PetscInt rp = split->prow[p], rq = split->prow[q];
 
-      cloth->system->slot[4 * s + 2 * e] = cloth->system->slot[4 * s + 2 * e + 1] = -1;
-      if (!cloth->split->implicit[s] || p >= nl || rp < 0) continue;
-      cloth->system->slot[4 * s + 2 * e] = cloth->system->blk_ptr[rp - rstart];
+      pslot[4 * s + 2 * e] = pslot[4 * s + 2 * e + 1] = -1;
+      if (!split->pspring[s] || p >= nl || rp < 0) continue;
+      pslot[4 * s + 2 * e] = cloth->system->blk_ptr[rp - rstart];
       if (rq < 0) continue;
-      cloth->system->slot[4 * s + 2 * e + 1]                                            = cloth->system->blk_ptr[rp - rstart] + fill[rp - rstart];
+      pslot[4 * s + 2 * e + 1]                                                          = cloth->system->blk_ptr[rp - rstart] + fill[rp - rstart];
       cloth->system->blk_col[cloth->system->blk_ptr[rp - rstart] + fill[rp - rstart]++] = rq;
     }
   }
@@ -89,6 +97,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->A, &sbaij, MATSEQSBAIJ, MATMPISBAIJ, ""));
   if (sbaij) PetscCall(MatSetOption(cloth->system->A, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE)); /* it keeps the upper half */
   PetscCall(MatSetOption(cloth->system->A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  /* the explicit springs' blocks are zeros the pattern keeps: MAT_IGNORE_ZERO_ENTRIES stays off (its default; BAIJ refuses the option) */
   /* every block is symmetric, so column-oriented input lets each block be 9 contiguous values */
   PetscCall(MatSetOption(cloth->system->A, MAT_ROW_ORIENTED, PETSC_FALSE));
   PetscCall(MatSetOption(cloth->system->A, MAT_SYMMETRIC, PETSC_TRUE));
@@ -97,7 +106,21 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(KSPReset(cloth->system->ksp)); /* the size changes; type and options stay */
   PetscCall(KSPSetOperators(cloth->system->ksp, cloth->system->A, cloth->system->A));
   PetscCall(PetscFree5(dnnz, onnz, dnnzu, onnzu, fill));
+  PetscCall(PetscLogEventEnd(CLOTH_Prealloc, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
+}
+
+/* This step's slots: the pattern's, for the springs that are implicit now */
+static void StepSlots(Cloth cloth)
+{
+  const PetscInt *pslot = cloth->system->pslot;
+  PetscInt       *slot  = cloth->system->slot;
+
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscBool on = cloth->split->implicit[s];
+
+    for (PetscInt i = 4 * s; i < 4 * s + 4; i++) slot[i] = on ? pslot[i] : -1;
+  }
 }
 
 /* The system linearised at the state (X, V) with the forces f there. The paper's step (newton
@@ -110,16 +133,18 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
   const PetscReal    h = cloth->dt, wx = newton ? -1 : 1, wv = newton ? -1 : 0;
   Vec                Xl, Vl, Wl;
   const PetscScalar *x, *v, *w;
-  PetscScalar       *b, *val;
+  PetscScalar       *b, *val, *dv;
   PetscInt           rstart, n;
-  PetscBool          filled, effects;
+  PetscBool          filled, effects, created;
   PetscReal         *EJx = NULL, *EJv = NULL;
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(CLOTH_Assembly, cloth, 0, 0, 0));
-  if (!cloth->system->A) cloth->split->pattern_changed = PETSC_TRUE;
-  if (cloth->split->pattern_changed) PetscCall(CreateMatrix(cloth));
-  n   = cloth->split->nrows_local;
+  created = (PetscBool)(!cloth->system->A || cloth->split->rebuild);
+  if (created) PetscCall(CreateMatrix(cloth));
+  cloth->split->rebuild = PETSC_FALSE;
+  if (created || cloth->split->pattern_changed) StepSlots(cloth);
+  n   = cloth->split->npattern_local;
   val = cloth->system->blk_val;
   PetscCall(PetscArrayzero(val, 9 * cloth->system->blk_ptr[n]));
   PetscCall(VecGetOwnershipRange(cloth->system->b, &rstart, NULL));
@@ -136,10 +161,19 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
     PetscCall(PetscCalloc2(9 * nl, &EJx, 9 * nl, &EJv));
     PetscCall(ClothEffectsAddJacobian(cloth, x, v, EJx, EJv));
   }
+  PetscCall(VecGetArray(cloth->system->dv, &dv));
   for (PetscInt l = 0; l < nl; l++) {
-    const PetscInt r = cloth->split->row[l] - rstart;
+    const PetscInt r = cloth->split->prow[l] - rstart;
 
-    if (cloth->split->row[l] < 0) continue;
+    if (cloth->split->prow[l] < 0) continue;
+    /* a row of the pattern whose particle is not in this step's system is inert: m dv = 0, from dv = 0 */
+    if (cloth->split->row[l] < 0) {
+      for (PetscInt c = 0; c < 3; c++) {
+        val[9 * cloth->system->blk_ptr[r] + 4 * c] = cloth->mass[l];
+        b[3 * r + c] = dv[3 * r + c] = 0;
+      }
+      continue;
+    }
     for (PetscInt c = 0; c < 3; c++) {
       val[9 * cloth->system->blk_ptr[r] + 4 * c] = cloth->mass[l];
       b[3 * r + c]                               = h * f[3 * l + c];
@@ -151,6 +185,7 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
         for (PetscInt j = 0; j < 3; j++) b[3 * r + i] += (wx * h * h * EJx[9 * l + 3 * i + j] + wv * h * EJv[9 * l + 3 * i + j]) * w[3 * l + j];
     }
   }
+  PetscCall(VecRestoreArray(cloth->system->dv, &dv));
   if (effects) PetscCall(PetscFree2(EJx, EJv));
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], bb = cloth->springs.ends[2 * s + 1];
@@ -194,7 +229,7 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
     }
     PetscCall(MatAssemblyBegin(cloth->system->A, MAT_FINAL_ASSEMBLY));
     PetscCall(MatAssemblyEnd(cloth->system->A, MAT_FINAL_ASSEMBLY));
-    if (cloth->split->pattern_changed && cloth->system->aij_fill) PetscCall(ClothAIJMapCreate(cloth));
+    if (created && cloth->system->aij_fill) PetscCall(ClothAIJMapCreate(cloth));
   }
   PetscCall(PetscLogEventEnd(CLOTH_Assembly, cloth, 0, 0, 0));
   PetscFunctionReturn(0);

@@ -18,8 +18,12 @@ struct _ClothSystem {
   Vec          b, dv, r;
   KSP          ksp, fallback_ksp;
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
-  PetscInt    *blk_ptr, *blk_col, *slot; /* slot: 4 per local spring, block of (end, end) and (end, other) per end */
+  PetscInt    *blk_ptr, *blk_col; /* the pattern's block rows (split.h: its rows and springs) */
+  /* 4 per local spring, the blocks of (end, end) and (end, other) per end: this step's (-1 but for
+     implicit springs), and the pattern's (pslot = slot + 4 ns, one allocation) */
+  PetscInt    *slot, *pslot;
   PetscScalar *blk_val;
+  PetscInt     npreallocs; /* matrices made and preallocated in this run (log event ClothPrealloc) */
   PetscInt    *aij_pos;    /* where each block value lives in the AIJ arrays (aijfill.c) */
   PetscBool    aij_mapped; /* aij_pos is valid for the current matrix */
   /* -hc_subregion_solve local: the subregions inside a rank, and those across ranks */
