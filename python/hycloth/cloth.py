@@ -149,7 +149,8 @@ class Cloth:
     @property
     def matrix(self):
         """This step's system matrix (None before a step has put springs in it). A new Mat
-        whenever the set of implicit springs changes, so ask for it afresh each time: an old one
+        whenever its pattern changes (-hc_system_pattern: with exact, whenever the set of implicit
+        springs changes), so ask for it afresh each time: an old one
         kept stays valid, the old system, no longer the cloth's."""
         current = self._handle.matrix()
         if current is None:

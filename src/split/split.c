@@ -7,11 +7,12 @@
 
 const char *const ClothPatternKinds[] = {"exact", "superset", "full", "ClothPatternKind", "CLOTH_PATTERN_", NULL};
 
-/* -hc_system_pattern superset: a new pattern takes all free particles once its rows would be more
-   than this fraction of them, and the pattern is rebuilt smaller once it has more than this many
-   times the rows a new one would have (docs/assembly.md) */
-#define PATTERN_FULL_FRACTION 0.5
-#define PATTERN_SHRINK_RATIO  3
+/* -hc_system_pattern superset: the pattern is rebuilt smaller once it has more than this many
+   times the springs a new one would have (docs/assembly.md) */
+#define PATTERN_SHRINK_RATIO 2
+/* ... and a new one is the exact pattern while more than this fraction of the implicit springs
+   changed since the last step */
+#define PATTERN_CHURN_FRACTION 0.1
 
 PetscErrorCode ClothSplitCreate(ClothSplit *split)
 {
@@ -117,43 +118,80 @@ PetscErrorCode ClothFamilyStiffness(Cloth cloth, PetscReal kmax[], PetscReal kdm
   PetscFunctionReturn(0);
 }
 
-/* The particles a new pattern makes rows of (owned; in[] of owned and ghosts on entry: this step's
-   implicit particles as this rank knows them), and how many there are on all ranks */
-static PetscErrorCode PatternRows(Cloth cloth, ClothPatternKind kind, const PetscBool in[], PetscBool rows[], PetscInt *total)
+/* The springs a pattern of the given kind would have blocks for: this step's implicit ones
+   (exact); every spring at a free particle (full); or (superset) every spring of a family that is
+   implicit at one of its free ends, so a family going implicit at a particle, or the implicit
+   region growing by one spring, stays inside, and with keep the current pattern's springs too.
+   fam[] (owned + ghosts): the families implicit at each particle, a bitmask, as their owners see
+   them, so ranks sharing a spring agree. Returns how many on this rank. */
+static PetscInt PatternSprings(Cloth cloth, ClothPatternKind kind, const PetscInt fam[], PetscBool keep, PetscBool *in)
 {
-  ClothSplit     split = cloth->split;
-  const PetscInt nl    = cloth->nlocal;
-  PetscInt       n     = 0;
+  ClothSplit split = cloth->split;
+  PetscInt   n     = 0;
+
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    const PetscInt  a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1], bit = 1 << cloth->springs.family[s];
+    const PetscBool fa = !cloth->pinned[a], fb = !cloth->pinned[b];
+    PetscBool       on;
+
+    if (kind == CLOTH_PATTERN_EXACT) on = split->implicit[s];
+    else if (kind == CLOTH_PATTERN_FULL) on = (PetscBool)(fa || fb);
+    else on = (PetscBool)(split->implicit[s] || (fa && (fam[a] & bit)) || (fb && (fam[b] & bit)) || (keep && split->pspring[s]));
+    if (in) in[s] = on;
+    n += on;
+  }
+  return n;
+}
+
+/* The families implicit at each particle (owned + ghosts), as their owners see them */
+static PetscErrorCode ImplicitFamilies(Cloth cloth, PetscInt fam[])
+{
+  const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
+  PetscInt      *own;
+  PetscReal     *o, *all;
 
   PetscFunctionBegin;
-  for (PetscInt l = 0; l < nl; l++) rows[l] = split->all_rows || kind == CLOTH_PATTERN_FULL ? !cloth->pinned[l] : in[l];
-  if (kind == CLOTH_PATTERN_SUPERSET && !split->all_rows) {
-    /* one spring further: the free particles that share a spring with an implicit one */
-    for (PetscInt s = 0; s < cloth->springs.n; s++) {
-      const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
-
-      if (a < nl && in[b] && !cloth->pinned[a]) rows[a] = PETSC_TRUE;
-      if (b < nl && in[a] && !cloth->pinned[b]) rows[b] = PETSC_TRUE;
-    }
+  PetscCall(PetscCalloc1(nt, &own));
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    if (!cloth->split->implicit[s]) continue;
+    own[cloth->springs.ends[2 * s]] |= 1 << cloth->springs.family[s];
+    own[cloth->springs.ends[2 * s + 1]] |= 1 << cloth->springs.family[s];
   }
-  for (PetscInt l = 0; l < nl; l++) n += rows[l];
-  PetscCallMPI(MPIU_Allreduce(&n, total, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
-  if (kind == CLOTH_PATTERN_SUPERSET && !split->all_rows && *total > PATTERN_FULL_FRACTION * (cloth->layout.np_global - cloth->layout.npinned_global)) {
-    PetscCall(PatternRows(cloth, CLOTH_PATTERN_FULL, in, rows, total));
-  }
+  PetscCall(PetscMalloc2(nl, &o, nt, &all));
+  for (PetscInt l = 0; l < nl; l++) o[l] = own[l];
+  PetscCall(ClothExchangeLabels(cloth, o, all));
+  for (PetscInt l = 0; l < nt; l++) fam[l] = (PetscInt)all[l];
+  PetscCall(PetscFree2(o, all));
+  PetscCall(PetscFree(own));
   PetscFunctionReturn(0);
 }
 
-/* A new pattern over rows[] (owned): its row numbers, contiguous per rank, on owned particles and
-   ghosts, and the springs that have blocks in it */
-static PetscErrorCode PatternBuild(Cloth cloth, const PetscBool rows[])
+/* A new pattern of the given kind: its springs, and its rows (every free end of them, every free particle with
+   all_rows), numbered contiguously per rank, on owned particles and ghosts */
+static PetscErrorCode PatternBuild(Cloth cloth, ClothPatternKind kind, PetscBool keep)
 {
   ClothSplit     split = cloth->split;
   const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
-  PetscInt       n = 0, start;
+  PetscInt       n = 0, start, *fam, ns;
   PetscReal     *own, *all;
+  PetscBool     *rows;
 
   PetscFunctionBegin;
+  PetscCall(PetscMalloc1(nt, &fam));
+  if (kind == CLOTH_PATTERN_SUPERSET) PetscCall(ImplicitFamilies(cloth, fam));
+  ns = PatternSprings(cloth, kind, fam, keep, split->pspring);
+  PetscCall(PetscFree(fam));
+  PetscCallMPI(MPIU_Allreduce(&ns, &split->npattern_springs, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  PetscCall(PetscCalloc1(nt, &rows));
+  for (PetscInt l = 0; l < nl; l++) rows[l] = (PetscBool)(split->implicit_particle[l] || (split->all_rows && !cloth->pinned[l]));
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    if (!split->pspring[s]) continue;
+    for (PetscInt e = 0; e < 2; e++) {
+      const PetscInt p = cloth->springs.ends[2 * s + e];
+
+      if (!cloth->pinned[p]) rows[p] = PETSC_TRUE;
+    }
+  }
   for (PetscInt l = 0; l < nl; l++) n += rows[l];
   PetscCall(PetscMalloc2(nl, &own, nt, &all));
   PetscCallMPI(MPI_Scan(&n, &start, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
@@ -162,15 +200,9 @@ static PetscErrorCode PatternBuild(Cloth cloth, const PetscBool rows[])
   PetscCall(ClothExchangeLabels(cloth, own, all));
   for (PetscInt l = 0; l < nt; l++) split->prow[l] = (PetscInt)all[l];
   PetscCall(PetscFree2(own, all));
+  PetscCall(PetscFree(rows));
   split->npattern_local = n;
   PetscCallMPI(MPIU_Allreduce(&n, &split->npattern_global, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
-  /* the exact pattern has the implicit springs' blocks, the others every spring's at a row (one to
-     a pinned particle has only its free end's diagonal block) */
-  for (PetscInt s = 0; s < cloth->springs.n; s++) {
-    const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
-
-    split->pspring[s] = split->pattern == CLOTH_PATTERN_EXACT ? split->implicit[s] : (PetscBool)(split->prow[a] >= 0 || split->prow[b] >= 0);
-  }
   split->rebuild         = PETSC_TRUE;
   split->pattern_changed = PETSC_TRUE;
   PetscFunctionReturn(0);
@@ -179,15 +211,16 @@ static PetscErrorCode PatternBuild(Cloth cloth, const PetscBool rows[])
 /* After the type's split op set this step's verdicts: the implicit particles, their rows of the
    system, and whether the matrix's pattern still serves (else a new one, and with it a new matrix).
    The exact pattern is rebuilt whenever the implicit springs change; the full one only once; the
-   superset one when an implicit particle is not among its rows (it grew past it), or when it has
-   more than PATTERN_SHRINK_RATIO times the rows a new one would have (it shrank well below it). */
+   superset one when an implicit spring is not in it (the set grew past it), or when it has more
+   than PATTERN_SHRINK_RATIO times the springs a new one would have (the set shrank well below it). */
 PetscErrorCode ClothSplitNumberRows(Cloth cloth)
 {
-  ClothSplit     split = cloth->split;
-  const PetscInt nl = cloth->nlocal, nt = nl + cloth->nghost;
-  PetscInt       local[3] = {0, 0, 0}, total[3]; /* implicit particles, those without a row of the pattern, whether a spring changed */
-  PetscReal     *rows, *lrows;
-  PetscBool     *prows = NULL, build;
+  ClothSplit       split = cloth->split;
+  const PetscInt   nl = cloth->nlocal, nt = nl + cloth->nghost;
+  PetscInt         local[4] = {0, 0, 0, 0}, total[4]; /* implicit particles, implicit springs outside the pattern, springs that changed, implicit springs */
+  PetscReal       *rows, *lrows;
+  PetscBool        build, keep = PETSC_FALSE;
+  ClothPatternKind kind;
 
   PetscFunctionBegin;
   for (PetscInt l = 0; l < nt; l++) split->implicit_particle[l] = PETSC_FALSE;
@@ -199,38 +232,40 @@ PetscErrorCode ClothSplitNumberRows(Cloth cloth)
       if (!cloth->pinned[p]) split->implicit_particle[p] = PETSC_TRUE;
     }
   }
-  for (PetscInt l = 0; l < nl; l++) {
-    local[0] += split->implicit_particle[l];
-    local[1] += split->implicit_particle[l] && split->prow[l] < 0;
+  for (PetscInt l = 0; l < nl; l++) local[0] += split->implicit_particle[l];
+  for (PetscInt s = 0; s < cloth->springs.n; s++) {
+    local[1] += split->implicit[s] && !split->pspring[s];
+    local[2] += split->implicit[s] != split->implicit_prev[s];
+    local[3] += split->implicit[s];
   }
-  for (PetscInt s = 0; s < cloth->springs.n && !local[2]; s++) local[2] = split->implicit[s] != split->implicit_prev[s];
-  PetscCallMPI(MPIU_Allreduce(local, total, 3, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  PetscCallMPI(MPIU_Allreduce(local, total, 4, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   split->nimplicit_local = local[0];
   split->pattern_changed = (PetscBool)(total[2] > 0);
   PetscCall(PetscArraycpy(split->implicit_prev, split->implicit, cloth->springs.n));
 
-  /* the pattern: does the one we have still serve? */
+  /* the pattern: does the one we have still serve? If not, which kind is the new one? */
+  kind = split->all_rows && split->pattern != CLOTH_PATTERN_EXACT ? CLOTH_PATTERN_FULL : split->pattern;
+  if (split->pattern == CLOTH_PATTERN_SUPERSET && !split->all_rows) {
+    /* a set that churns: no margin would hold it, so the smallest pattern, the exact one */
+    if (split->npattern_global >= 0 && total[2] > PATTERN_CHURN_FRACTION * total[3]) kind = CLOTH_PATTERN_EXACT;
+  }
   if (split->npattern_global < 0) build = (PetscBool)(total[0] > 0 || split->all_rows);
   else if (split->pattern == CLOTH_PATTERN_EXACT) build = split->pattern_changed;
   else if (split->pattern == CLOTH_PATTERN_FULL || split->all_rows || !total[0]) build = PETSC_FALSE;
-  else build = (PetscBool)(total[1] > 0);
-  if (build || (split->pattern == CLOTH_PATTERN_SUPERSET && !split->all_rows && total[0] && split->npattern_global > 0)) {
-    PetscInt want;
+  else if (total[1]) build = keep = PETSC_TRUE;          /* grown past it: a superset keeps the old one's springs too */
+  else if (!split->pattern_changed) build = PETSC_FALSE; /* the same set as last step, which kept it */
+  else {
+    /* shrunk well below it? Against the superset pattern a new one would be */
+    PetscInt *fam, want, n;
 
-    PetscCall(PetscMalloc1(nl, &prows));
-    PetscCall(PatternRows(cloth, split->pattern, split->implicit_particle, prows, &want));
-    if (!build) build = (PetscBool)(split->npattern_global > PATTERN_SHRINK_RATIO * want);
+    PetscCall(PetscMalloc1(nt, &fam));
+    PetscCall(ImplicitFamilies(cloth, fam));
+    n = PatternSprings(cloth, CLOTH_PATTERN_SUPERSET, fam, PETSC_FALSE, NULL);
+    PetscCall(PetscFree(fam));
+    PetscCallMPI(MPIU_Allreduce(&n, &want, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+    build = (PetscBool)(split->npattern_springs > PATTERN_SHRINK_RATIO * want);
   }
-  if (build) {
-    if (!prows) {
-      PetscInt want;
-
-      PetscCall(PetscMalloc1(nl, &prows));
-      PetscCall(PatternRows(cloth, split->pattern, split->implicit_particle, prows, &want));
-    }
-    PetscCall(PatternBuild(cloth, prows));
-  }
-  PetscCall(PetscFree(prows));
+  if (build) PetscCall(PatternBuild(cloth, kind, keep));
 
   /* this step's rows: the implicit particles' (every free one's with all_rows) rows of the pattern */
   split->nrows_local = total[0] || split->all_rows ? split->npattern_local : 0;

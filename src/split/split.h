@@ -35,6 +35,7 @@ struct _ClothSplit {
   PetscInt        *prow;                            /* owned + ghosts: row block in the pattern, -1 if none */
   PetscBool       *pspring;                         /* local springs: has its blocks in the pattern */
   PetscInt         npattern_local, npattern_global; /* rows of the pattern (global -1: none built yet) */
+  PetscInt         npattern_springs;                /* springs of the pattern, on all ranks */
   PetscBool        rebuild;                         /* a new pattern: the matrix must be made for it (assembly clears it) */
   PetscBool       *crossing;                        /* owned: its subregion has particles on other ranks */
 };
