@@ -2,7 +2,8 @@
 matrix kept its pattern (-hc_system_pattern), measured side by side in one run.
 
 A benchmark, not a test. Each scene runs on 1 rank with the executable of the code before (a build
-directory given by --before, e.g. one configured from the commit before the change) and with this
+directory given by --before, or --before-rev: a commit, exported and built once into
+/tmp/hycloth-before-REV) and with this
 tree's build/hycloth under each pattern asked for; -log_view (PETSc's Python format) gives the
 events' times in the stage "Cloth steps" (every step but the first, which builds the matrix and
 the solver) and ClothPrealloc's count over the run (the code before has no such event: its count
@@ -10,7 +11,7 @@ is the number of new matrices, not measured); /usr/bin/time gives the peak memor
 repeated --repeat times, alternating the codes, and the table gives each figure's range.
 Writes docs/assembly.md.
 
-  build/venv/bin/python scripts/assembly_bench.py --before /tmp/base/build
+  scripts/assembly_bench --before-rev 33e669b     (the main branch before the pattern was kept)
 """
 import argparse
 import subprocess
@@ -25,7 +26,7 @@ SCENES = {
     # the README's batch scene, 2 mm apart: stiff for its mass, the solve dominates
     "batch 1000x1000 (README)": ["-hc_nx", "1000", "-hc_ny", "1000", "-hc_width", "2", "-hc_height", "2", "-hc_dt", "2e-4"],
     # docs/scaling.md's cloth, 1 cm apart: 30% implicit, the set churning
-    "hanging 1000x1000, 1 cm (scaling.md)": ["-hc_nx", "1000", "-hc_ny", "1000", "-hc_width", "9.99", "-hc_height", "9.99", "-hc_dt", "2e-4"],
+    "hanging 1000x1000 at 1 cm (scaling.md)": ["-hc_nx", "1000", "-hc_ny", "1000", "-hc_width", "9.99", "-hc_height", "9.99", "-hc_dt", "2e-4"],
     "stiff_drape N=128": ["-options_file_yaml", str(REPO / "meshes" / "stiff_drape.yaml"), "-hc_nx", "128", "-hc_ny", "128"],
     # a small moving cloth whose set changes in nearly every step
     "hanging 32x32": ["-options_file_yaml", str(REPO / "meshes" / "hanging.yaml")],
@@ -50,6 +51,20 @@ def run(exe, args, work):
     return row
 
 
+def build_before(rev):
+    """The build directory of commit `rev`, exported and built once (not a worktree: nothing of it is
+    checked out here)"""
+    src = Path(tempfile.gettempdir()) / f"hycloth-before-{rev}"
+    if not (src / "build" / "hycloth").exists():
+        src.mkdir(exist_ok=True)
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
+        subprocess.run(["cmake", "-S", str(src), "-B", str(src / "build"), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=RelWithDebInfo"], check=True,
+                       stdout=subprocess.DEVNULL)
+        subprocess.run(["cmake", "--build", str(src / "build")], check=True, stdout=subprocess.DEVNULL)
+    return src / "build"
+
+
 def span(values, fmt):
     lo, hi = min(values), max(values)
     return fmt.format(lo) if fmt.format(lo) == fmt.format(hi) else f"{fmt.format(lo)}-{fmt.format(hi)}"
@@ -57,7 +72,8 @@ def span(values, fmt):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--before", required=True, type=Path, help="build directory of the code before (its hycloth is run)")
+    parser.add_argument("--before", type=Path, help="build directory of the code before (its hycloth is run)")
+    parser.add_argument("--before-rev", default="33e669b", help="else: the commit of the code before, built once")
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--big-steps", type=int, default=None, help="steps of the 1000x1000 scenes (default --steps)")
     parser.add_argument("--repeat", type=int, default=1)
@@ -65,6 +81,8 @@ def main():
     parser.add_argument("--scenes", default=",".join(SCENES), help="comma-separated scene names")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "assembly.md")
     args = parser.parse_args()
+    if args.before is None:
+        args.before = build_before(args.before_rev)
     codes = [("before", args.before / "hycloth", [])] + [(f"after, {p}", REPO / "build" / "hycloth", ["-hc_system_pattern", p])
                                                         for p in args.patterns.split(",")]
     rows = []

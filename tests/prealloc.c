@@ -30,7 +30,10 @@ int main(int argc, char **argv)
       PetscCall(ClothGetMatrix(cloth, &A));
       PetscCall(MatGetInfo(A, MAT_GLOBAL_SUM, &info));
       PetscCheck(info.mallocs == 0, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "%s: %g mallocs during assembly at step %d", types[t], info.mallocs, s + 1);
-      PetscCheck(info.nz_unneeded == 0, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "%s: %g preallocated nonzeros unused at step %d", types[t], info.nz_unneeded, s + 1);
+      /* a matrix made from the pattern's own arrays (src/system/aijfill.c, AIJ on 1 rank) has nothing
+         allocated beyond them, and PETSc does not count them as allocated (nz_allocated 0) */
+      PetscCheck(info.nz_unneeded == 0 || (info.nz_allocated == 0 && info.nz_used > 0), PETSC_COMM_WORLD, PETSC_ERR_PLIB,
+                 "%s: %g preallocated nonzeros unused at step %d", types[t], info.nz_unneeded, s + 1);
     }
     PetscCall(ClothGetPositions(cloth, &X));
     PetscCall(VecNorm(X, NORM_2, &norms[t]));

@@ -166,8 +166,8 @@ static PetscErrorCode ImplicitFamilies(Cloth cloth, PetscInt fam[])
   PetscFunctionReturn(0);
 }
 
-/* A new pattern of the given kind: its springs, and its rows (every free end of them, every free particle with
-   all_rows), numbered contiguously per rank, on owned particles and ghosts */
+/* A new pattern of the given kind: its springs, and its rows (every free end of them, every free
+   particle with all_rows), numbered contiguously per rank, on owned particles and ghosts */
 static PetscErrorCode PatternBuild(Cloth cloth, ClothPatternKind kind, PetscBool keep)
 {
   ClothSplit     split = cloth->split;

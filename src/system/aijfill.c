@@ -2,7 +2,8 @@
    searches every one of the 9 values' columns on every step; with the pattern fixed, the place of
    each value in the AIJ arrays is found once, after the first assembly, and later steps write the
    values there directly (about 5x faster assembly on a 1000x1000 cloth). Other matrix types keep
-   MatSetValuesBlocked. */
+   MatSetValuesBlocked. On one rank a new pattern does not even need the first insertion: its
+   arrays are made from the block rows at once, each value's place known as they are laid out. */
 #include "system.h"
 #include "split/split.h"
 
@@ -96,6 +97,81 @@ PetscErrorCode ClothAIJMapCreate(Cloth cloth)
     PetscCall(MatRestoreRowIJ(Ad, 0, PETSC_FALSE, PETSC_FALSE, &nr, &di, &dj, &ok));
     if (Ao) PetscCall(MatRestoreRowIJ(Ao, 0, PETSC_FALSE, PETSC_FALSE, &nr, &oi, &oj, &ok));
   }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode FreeArrays(void *ctx)
+{
+  void **arrays = (void **)ctx;
+
+  PetscFunctionBegin;
+  PetscCall(PetscFree(arrays[0]));
+  PetscCall(PetscFree(arrays[1]));
+  PetscCall(PetscFree(arrays[2]));
+  PetscCall(PetscFree(arrays));
+  PetscFunctionReturn(0);
+}
+
+/* The sequential AIJ matrix of the pattern's block rows (blk_ptr, blk_col), made from its own
+   arrays: scalar row 3k+i holds, for each block of block row k in the order of its column, that
+   block's row i; the values start at zero, and aij_pos says where each block value goes. The
+   arrays live as long as the matrix (composed with it). Replaces cloth->system->A, whose type
+   and options it keeps. */
+PetscErrorCode ClothAIJCreateSeq(Cloth cloth)
+{
+  const PetscInt n = cloth->split->npattern_local, *ptr = cloth->system->blk_ptr, *col = cloth->system->blk_col;
+  const PetscInt nblk = ptr[n];
+  PetscInt      *ia, *ja, *rank;
+  void         **arrays;
+  PetscScalar   *a;
+  PetscContainer keep;
+  const char    *prefix;
+  Mat            A;
+
+  PetscFunctionBegin;
+  PetscCall(PetscMalloc1(3 * n + 1, &ia));
+  PetscCall(PetscMalloc1(9 * nblk, &ja));
+  PetscCall(PetscCalloc1(9 * nblk, &a));
+  PetscCall(PetscMalloc1(nblk, &rank));
+  PetscCall(PetscFree(cloth->system->aij_pos));
+  PetscCall(PetscMalloc1(9 * nblk, &cloth->system->aij_pos));
+  for (PetscInt k = 0; k < n; k++) {
+    const PetscInt len = ptr[k + 1] - ptr[k];
+
+    /* each block's place among its row's blocks, by column (a row has a dozen or so) */
+    for (PetscInt b = ptr[k]; b < ptr[k + 1]; b++) {
+      rank[b] = 0;
+      for (PetscInt c = ptr[k]; c < ptr[k + 1]; c++) rank[b] += col[c] < col[b];
+    }
+    for (PetscInt i = 0; i < 3; i++) {
+      const PetscInt start = 9 * ptr[k] + 3 * len * i;
+
+      ia[3 * k + i] = start;
+      for (PetscInt b = ptr[k]; b < ptr[k + 1]; b++)
+        for (PetscInt j = 0; j < 3; j++) {
+          ja[start + 3 * rank[b] + j]               = 3 * col[b] + j;
+          cloth->system->aij_pos[9 * b + 3 * j + i] = start + 3 * rank[b] + j; /* blk_val holds each block column-major */
+        }
+    }
+  }
+  ia[3 * n] = 9 * nblk;
+  PetscCall(PetscFree(rank));
+  PetscCall(MatGetOptionsPrefix(cloth->system->A, &prefix));
+  PetscCall(MatCreateSeqAIJWithArrays(PETSC_COMM_SELF, 3 * n, 3 * n, ia, ja, a, &A));
+  PetscCall(MatSetOptionsPrefix(A, prefix));
+  PetscCall(MatSetBlockSize(A, 3));
+  PetscCall(PetscMalloc1(3, &arrays));
+  arrays[0] = ia;
+  arrays[1] = ja;
+  arrays[2] = a;
+  PetscCall(PetscContainerCreate(PETSC_COMM_SELF, &keep));
+  PetscCall(PetscContainerSetPointer(keep, arrays));
+  PetscCall(PetscContainerSetUserDestroy(keep, FreeArrays));
+  PetscCall(PetscObjectCompose((PetscObject)A, "hycloth_pattern_arrays", (PetscObject)keep));
+  PetscCall(PetscContainerDestroy(&keep));
+  PetscCall(MatDestroy(&cloth->system->A));
+  cloth->system->A          = A;
+  cloth->system->aij_mapped = PETSC_TRUE;
   PetscFunctionReturn(0);
 }
 
