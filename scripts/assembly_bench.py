@@ -76,7 +76,8 @@ def main():
     parser.add_argument("--before-rev", default="33e669b", help="else: the commit of the code before, built once")
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--big-steps", type=int, default=None, help="steps of the 1000x1000 scenes (default --steps)")
-    parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--big-repeat", type=int, default=None, help="repeats of the 1000x1000 scenes (default --repeat)")
     parser.add_argument("--patterns", default="superset,exact", help="this tree's patterns to run")
     parser.add_argument("--scenes", default=",".join(SCENES), help="comma-separated scene names")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "assembly.md")
@@ -88,8 +89,9 @@ def main():
     rows = []
     for name in args.scenes.split(","):
         steps = args.big_steps if args.big_steps and "1000" in name else args.steps
+        repeat = args.big_repeat if args.big_repeat and "1000" in name else args.repeat
         results = {code: [] for code, _, _ in codes}
-        for _ in range(args.repeat):
+        for _ in range(repeat):
             for code, exe, extra in codes:
                 with tempfile.TemporaryDirectory() as tmp:
                     r = run(exe, SCENES[name] + ["-hc_steps", str(steps)] + extra, Path(tmp))
@@ -98,19 +100,19 @@ def main():
                       f"solve {100 * r['ClothSolve'] / r['ClothStep']:.1f}%, preallocations {r['prealloc']}, {r['rss']:.2f} GiB", flush=True)
         for code, _, _ in codes:
             rs = results[code]
-            rows.append([name, str(steps), code, span([r["ClothStep"] / r["steps"] for r in rs], "{:.3f}"),
+            rows.append([name, f"{steps} x {repeat}", code, span([r["ClothStep"] / r["steps"] for r in rs], "{:.3f}"),
                          span([100 * r["ClothAssembly"] / r["ClothStep"] for r in rs], "{:.1f}%"),
                          span([100 * r["ClothSolve"] / r["ClothStep"] for r in rs], "{:.1f}%"),
                          "not counted" if rs[0]["prealloc"] is None else span([r["prealloc"] for r in rs], "{}"),
                          span([r["rss"] for r in rs], "{:.2f}")])
-    head = ["scene", "steps", "code", "s/step", "ClothAssembly", "ClothSolve", "preallocations", "peak GiB"]
+    head = ["scene", "steps x runs", "code", "s/step", "ClothAssembly", "ClothSolve", "preallocations", "peak GiB"]
     table = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows]
     text = f"""# Assembly off the critical path
 
 Made by `scripts/assembly_bench.py` on this machine (2 cores, shared): do not edit by hand.
 
-Each scene on 1 rank, `-hc_output none`, {args.repeat} run(s) per code, alternating; a range is
-the spread over the runs. "before" is the code before the matrix kept its pattern (a new matrix,
+Each scene on 1 rank, `-hc_output none`, the runs of the codes alternating; a range is the
+spread over the runs (the machine is shared with other work: timings are noisy). "before" is the code before the matrix kept its pattern (a new matrix,
 preallocated exactly, whenever the implicit springs changed); "after" is this tree with the
 pattern named. s/step and the shares are of the stage "Cloth steps" of `-log_view` (every step
 but the first); ClothAssembly includes ClothPrealloc (making and preallocating a new matrix),
