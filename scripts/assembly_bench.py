@@ -76,6 +76,7 @@ def main():
     parser.add_argument("--before-rev", default="33e669b", help="else: the commit of the code before, built once")
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--big-steps", type=int, default=None, help="steps of the 1000x1000 scenes (default --steps)")
+    parser.add_argument("--stiff-steps", type=int, default=None, help="steps of stiff_drape (default --steps)")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--big-repeat", type=int, default=None, help="repeats of the 1000x1000 scenes (default --repeat)")
     parser.add_argument("--patterns", default="superset,exact", help="this tree's patterns to run")
@@ -89,7 +90,9 @@ def main():
     rows = []
     for name in args.scenes.split(","):
         steps = args.big_steps if args.big_steps and "1000" in name else args.steps
+        steps = args.stiff_steps if args.stiff_steps and "stiff" in name else steps
         repeat = args.big_repeat if args.big_repeat and "1000" in name else args.repeat
+        repeat = 1 if "stiff" in name else repeat  # minutes a run
         results = {code: [] for code, _, _ in codes}
         for _ in range(repeat):
             for code, exe, extra in codes:
@@ -105,6 +108,11 @@ def main():
                          span([100 * r["ClothSolve"] / r["ClothStep"] for r in rs], "{:.1f}%"),
                          "not counted" if rs[0]["prealloc"] is None else span([r["prealloc"] for r in rs], "{}"),
                          span([r["rss"] for r in rs], "{:.2f}")])
+        write(args, rows)  # after every scene, so a long study shows what it has
+    print(f"wrote {args.out}")
+
+
+def write(args, rows):
     head = ["scene", "steps x runs", "code", "s/step", "ClothAssembly", "ClothSolve", "preallocations", "peak GiB"]
     table = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows]
     text = f"""# Assembly off the critical path
@@ -122,7 +130,6 @@ counted over the whole run. The target of issue 14 was ClothAssembly at most 15%
 {chr(10).join(table)}
 """
     args.out.write_text(text)
-    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
