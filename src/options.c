@@ -292,6 +292,17 @@ static PetscErrorCode JoinReals(const PetscReal value[], PetscInt n, char text[]
   PetscFunctionReturn(0);
 }
 
+/* The start of every helper but the flags': the key recorded, and the option's text as given, which
+   must not be empty when the option is given (*ok false, the error noted, when it is) */
+static PetscErrorCode ValueAsGiven(PetscOptionItems *PetscOptionsObject, const char opt[], const char what[], PetscBool *given, const char **raw, PetscBool *ok)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsRecordKey(opt));
+  PetscCall(Given(PetscOptionsObject, opt, given, raw));
+  PetscCall(RequireValue(opt, *given, *raw, what, ok));
+  PetscFunctionReturn(0);
+}
+
 /* ---- the helpers ---- */
 
 PetscErrorCode ClothOptionsReal(PetscOptionItems *PetscOptionsObject, MPI_Comm comm, const char opt[], const char help[], ClothRange range, PetscReal *value,
@@ -302,9 +313,7 @@ PetscErrorCode ClothOptionsReal(PetscOptionItems *PetscOptionsObject, MPI_Comm c
   char        text[32];
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "a number", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "a number", &given, &raw, &ok));
   if (ok && given) PetscCall(CheckRealText(opt, raw, raw, &ok));
   if (ok) PetscCall(PetscOptionsReal(opt, help, "", *value, value, &flg));
   if (set) *set = flg;
@@ -333,9 +342,7 @@ PetscErrorCode ClothOptionsInt(PetscOptionItems *PetscOptionsObject, MPI_Comm co
   const char *raw;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "an integer", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "an integer", &given, &raw, &ok));
   if (ok && given) PetscCall(CheckIntText(opt, raw, raw, &ok));
   if (ok) PetscCall(PetscOptionsInt(opt, help, "", *value, value, &flg));
   if (set) *set = flg;
@@ -400,9 +407,7 @@ PetscErrorCode ClothOptionsEList(PetscOptionItems *PetscOptionsObject, const cha
   const char *raw;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "a name", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "a name", &given, &raw, &ok));
   if (ok && given) PetscCall(RequireName(opt, raw, names, n, PETSC_TRUE, &ok));
   if (ok) PetscCall(PetscOptionsEList(opt, help, "", names, n, names[*value], value, &flg));
   if (set) *set = flg;
@@ -419,9 +424,7 @@ PetscErrorCode ClothOptionsFList(PetscOptionItems *PetscOptionsObject, const cha
   int         n;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "a name", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "a name", &given, &raw, &ok));
   if (ok && given) {
     PetscCall(PetscFunctionListGet(list, &names, &n));
     PetscCall(RequireName(opt, raw, names, n, PETSC_FALSE, &ok));
@@ -440,9 +443,7 @@ PetscErrorCode ClothOptionsString(PetscOptionItems *PetscOptionsObject, const ch
   const char *raw;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "a non-empty text", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "a non-empty text", &given, &raw, &ok));
   if (ok) PetscCall(PetscOptionsString(opt, help, "", value, value, len, &flg));
   if (set) *set = flg;
   PetscCall(RecordValue(opt, value));
@@ -459,9 +460,7 @@ PetscErrorCode ClothOptionsVec3(PetscOptionItems *PetscOptionsObject, MPI_Comm c
   char        text[256];
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, names, &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, names, &given, &raw, &ok));
   if (ok && given) PetscCall(CheckListText(opt, raw, CheckRealText, PETSC_FALSE, &ok));
   if (ok) PetscCall(PetscOptionsRealArray(opt, help, "", value, &n, &flg));
   PetscCall(ClothOptionsRequire((PetscBool)(!flg || n == 3), "%s takes 3 values %s, not %" PetscInt_FMT "%s", opt, names, n, Origin(opt, raw)));
@@ -482,9 +481,7 @@ PetscErrorCode ClothOptionsIntArray(PetscOptionItems *PetscOptionsObject, const 
   size_t      at = 0;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "comma-separated integers", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "comma-separated integers", &given, &raw, &ok));
   if (ok && given) PetscCall(CheckListText(opt, raw, CheckIntText, PETSC_TRUE, &ok));
   if (ok) PetscCall(PetscOptionsIntArray(opt, help, "", value, n, &flg));
   else *n = 0;
@@ -503,9 +500,7 @@ PetscErrorCode ClothOptionsRealArray(PetscOptionItems *PetscOptionsObject, const
   char        text[4096];
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "comma-separated numbers", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "comma-separated numbers", &given, &raw, &ok));
   if (ok && given) PetscCall(CheckListText(opt, raw, CheckRealText, PETSC_FALSE, &ok));
   if (ok) PetscCall(PetscOptionsRealArray(opt, help, "", value, n, &flg));
   else *n = 0;
@@ -522,9 +517,7 @@ PetscErrorCode ClothOptionsStringArray(PetscOptionItems *PetscOptionsObject, con
   const char *raw;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsRecordKey(opt));
-  PetscCall(Given(PetscOptionsObject, opt, &given, &raw));
-  PetscCall(RequireValue(opt, given, raw, "comma-separated names", &ok));
+  PetscCall(ValueAsGiven(PetscOptionsObject, opt, "comma-separated names", &given, &raw, &ok));
   if (ok) PetscCall(PetscOptionsStringArray(opt, help, "", value, n, &flg));
   else *n = 0;
   if (set) *set = flg;

@@ -67,7 +67,7 @@ def test_moving_hybrid_keeps_its_pattern(tmp_path):
     assert np.array_equal(exact["x"], superset["x"])
 
 
-@pytest.mark.parametrize("variant", [[], ["-mat_type", "baij"], ["-hc_aij_fill", "false"], ["-mat_type", "sbaij", "-ksp_type", "cg", "-pc_type", "jacobi"],
+@pytest.mark.parametrize("variant", [[], ["-mat_type", "baij"], ["-hc_aij_fill", "false"], ["-mat_type", "sbaij", "-ksp_type", "cg", "-pc_type", "jacobi", "-hc_fallback_pc_type", "jacobi"],
                                      ["-hc_subregion_solve", "local"], ["-hc_system_all_rows"]],
                          ids=["aij", "baij", "nofill", "sbaij", "local", "allrows"])
 def test_patterns_agree_with_every_matrix_path(tmp_path, variant):

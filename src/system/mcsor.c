@@ -777,7 +777,7 @@ PetscErrorCode ClothSystemComposeRowKeys(Cloth cloth)
   PetscCall(VecGetOwnershipRange(keys, &rstart, NULL));
   PetscCall(VecGetArray(keys, &k));
   for (PetscInt l = 0; l < cloth->nlocal; l++)
-    if (cloth->split->row[l] >= 0) k[cloth->split->row[l] - rstart] = (PetscScalar)cloth->layout.input_of_global[l];
+    if (cloth->split->prow[l] >= 0) k[cloth->split->prow[l] - rstart] = (PetscScalar)cloth->layout.input_of_global[l];
   PetscCall(VecRestoreArray(keys, &k));
   PetscCall(PetscObjectCompose((PetscObject)cloth->system->A, "hcmcsor_keys", (PetscObject)keys));
   PetscCall(VecDestroy(&keys));
