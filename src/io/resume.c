@@ -66,7 +66,7 @@ static PetscErrorCode EachKey(const char *lines, PetscErrorCode (*visit)(const c
 }
 
 typedef struct {
-  const char *theirs, *mine, *path;
+  const char *theirs, *mine;
   char       *problem, *changes;
   size_t      problem_len, changes_len;
   PetscInt    differences;
@@ -126,7 +126,6 @@ PetscErrorCode ClothResumeCompare(Cloth cloth, const char path[], const char the
   cloth->run.resumed[0] = 0;
   c.theirs              = theirs;
   c.mine                = cloth->run.settings;
-  c.path                = path;
   c.problem             = problem;
   c.problem_len         = len;
   c.changes             = cloth->run.resumed;
