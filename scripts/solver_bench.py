@@ -20,13 +20,20 @@ SCENE = ["-options_file_yaml", str(REPO / "meshes" / "stiff_drape.yaml")]
 TARGETS = {32: 11, 64: 2.4, 128: 0.65, 256: 0.2}
 # (name, options): what a user can give today; "direct" is the reference the others are measured against
 SOLVERS = [
-    ("default", []),
+    ("default", []),  # the policy, -hc_solver auto
+    ("sor+fallback", ["-hc_solver", "ksp"]),  # the hybrid's default before the policy: Richardson + SOR, CG fallback
     ("cg+jacobi", ["-ksp_type", "cg", "-pc_type", "jacobi", "-ksp_max_it", 10000]),
     ("cg+ml", ["-ksp_type", "cg", "-pc_type", "ml", "-ksp_max_it", 10000]),
     ("cg+gamg", ["-ksp_type", "cg", "-pc_type", "gamg", "-ksp_max_it", 10000]),
     ("cg+hcmcsor", ["-ksp_type", "cg", "-pc_type", "hcmcsor", "-pc_hcmcsor_symmetric", "-ksp_max_it", 10000]),
     ("direct", None),  # Cholesky: CHOLMOD on one rank, MUMPS across ranks
 ]
+# above this size only the policy, CG + ML and the reference run: the others take tens of seconds a step
+LARGE = 128
+LARGE_SOLVERS = ("default", "cg+ml", "direct")
+CHOICES = ("ksp", "stiff", "stagnated", "remembered", "asked")  # the stats column solver (hycloth.h, ClothSolverChoice)
+# the paper's scenes at their own steps: the policy against the solve before it (-hc_solver ksp)
+PAPER = [("drape_25x9", 1000), ("drape_32x32", 300), ("flag", 300)]
 
 
 def direct(ranks):
@@ -50,15 +57,30 @@ def run(work, n, h, steps, ranks, options):
     length = np.linalg.norm(x[structural[:, 0]] - x[structural[:, 1]], axis=1)
     rest_length = np.linalg.norm(rest[structural[:, 0]] - rest[structural[:, 1]], axis=1)
     wall = stats["wall_seconds"][1:].mean()
+    codes, counts = np.unique(stats["solver"], return_counts=True)
+    choice = ", ".join(f"{CHOICES[c]} {k}" for c, k in zip(codes, counts))
     return {"rate": h / wall, "steps_per_s": 1 / wall, "its": stats["ksp_iterations"].mean(), "fallbacks": int(stats["ksp_fallbacks"].sum()),
-            "strain": (length / rest_length).max(), "x": x}
+            "strain": (length / rest_length).max(), "x": x, "choice": choice}
+
+
+def paper_scene(work, name, steps, options):
+    """steps per second of a paper's scene at its own step"""
+    out = work / "paper.h5"
+    out.unlink(missing_ok=True)
+    args = ["-options_file_yaml", REPO / "meshes" / f"{name}.yaml", "-hc_steps", steps, "-hc_output", out, "-hc_output_every", steps,
+            "-hc_progress", "false"] + options
+    runs.run(args, 1, timeout=None, check=True)
+    with h5py.File(out) as f:
+        stats = f["stats"][:]
+    codes, counts = np.unique(stats["solver"], return_counts=True)
+    return 1 / stats["wall_seconds"][1:].mean(), stats["ksp_iterations"].mean(), ", ".join(f"{CHOICES[c]} {k}" for c, k in zip(codes, counts))
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", default="32,64,128")
     p.add_argument("--ranks", default="1,2")
-    p.add_argument("--steps-of", default="32:60,64:60,128:15,256:6", help="steps per size (N:STEPS): 60 steps of 1/30 s are the issue's 2 s")
+    p.add_argument("--steps-of", default="32:60,64:30,128:10,256:4", help="steps per size (N:STEPS): 60 steps of 1/30 s are the issue's 2 s")
     p.add_argument("--quick", action="store_true", help="N = 16 and 8 steps only: checks the script runs")
     args = p.parse_args()
     sizes = [16] if args.quick else [int(s) for s in args.sizes.split(",")]
@@ -68,23 +90,32 @@ def main():
         work = Path(tmp)
         for n in sizes:
             steps = 8 if args.quick else steps_of.get(n, 10)
-            for h in (1 / 30, 1 / 60):
-                for ranks in (int(r) for r in args.ranks.split(",")):
+            # from N = 128 on, the targets' column only: h = 1/30 at 2 ranks
+            for h in (1 / 30, 1 / 60) if n < LARGE else (1 / 30,):
+                for ranks in (int(r) for r in args.ranks.split(",")) if n < LARGE else (2,):
+                    solvers = [(name, opts) for name, opts in SOLVERS if n < LARGE or name in LARGE_SOLVERS]
                     measured = {name: run(work, n, h, steps * (1 if h > 0.02 else 2), ranks, opts if opts is not None else direct(ranks))
-                                for name, opts in SOLVERS}
+                                for name, opts in solvers}
                     ref = measured["direct"].get("x")
-                    for name, _ in SOLVERS:
+                    for name, _ in solvers:
                         m = measured[name]
                         if "failed" in m:
                             row = (n, h, ranks, name, "failed: " + m["failed"][:80])
                         else:
                             dist = np.abs(m["x"] - ref).max() if ref is not None else float("nan")
                             row = (n, h, ranks, name, f"{m['rate']:.3g}", f"{m['steps_per_s']:.3g}", f"{m['its']:.0f}", str(m["fallbacks"]),
-                                   f"{m['strain']:.3f}", f"{dist:.1e}")
+                                   m["choice"], f"{m['strain']:.3f}", f"{dist:.1e}")
                         rows.append(row)
                         print(" | ".join(str(c) if not isinstance(c, float) else f"1/{round(1 / c)}" for c in row), flush=True)
-    header = ("| N | h | ranks | solver | sim s / wall s | steps / s | KSP its / step | fallbacks | max strain | distance from direct (m) |\n"
-              "|---|---|---|---|---|---|---|---|---|---|\n")
+        paper = []
+        for name, steps in [] if args.quick else PAPER:
+            now, before = paper_scene(work, name, steps, []), paper_scene(work, name, steps, ["-hc_solver", "ksp"])
+            paper.append((name, steps, f"{now[0]:.4g}", f"{before[0]:.4g}", f"{now[0] / before[0]:.3f}", f"{now[1]:.1f}", f"{before[1]:.1f}", now[2]))
+            print(" | ".join(paper[-1]), flush=True)
+    header = ("| N | h | ranks | solver | sim s / wall s | steps / s | KSP its / step | fallbacks | choice (steps) | max strain | distance from direct (m) |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n")
+    paper_table = ("| scene | steps | steps / s, default | steps / s, -hc_solver ksp | ratio | KSP its / step, default | before | choice (steps) |\n"
+                   "|---|---|---|---|---|---|---|---|\n" + "".join("| " + " | ".join(str(c) for c in row) + " |\n" for row in paper))
     table = "".join("| " + " | ".join(str(c) if not isinstance(c, float) else f"1/{round(1 / c)}" for c in row) + " |\n" for row in rows)
     doc = REPO / "docs" / "solver.md"
     if not args.quick:
@@ -93,12 +124,16 @@ def main():
             "Made by `scripts/solver_bench` (a benchmark, not a test; timings on this 2-core machine, noisy: compare within a row\n"
             "group, measured one after the other in one run). The scene is `meshes/stiff_drape.yaml` (issue 14): N x N particles,\n"
             "1 m square, 0.2 kg/m^2, ks = kc = 1000, kshear = 500, kbend = 0.01, no damping, pinned at two corners, falling flat\n"
-            "under gravity; every particle is implicit. Steps: 60 of 1/30 s (2 s) at N <= 64, fewer above (the default solver\n"
-            "takes seconds a step there), twice as many of 1/60 s. `default` is the hybrid's default today (Richardson + SOR, CG\n"
-            "fallback); `direct` (CHOLMOD on one rank, MUMPS on two) is the exactly solved step the distance is measured from\n"
-            "(the largest difference of a coordinate at the last step). KSP rtol is each solver's default (1e-6 here).\n\n"
+            "under gravity; every particle is implicit. Steps of 1/30 s: " + ", ".join(f"{b} at N = {a}" for a, b in steps_of.items())
+            + " (60 are the issue's 2 s), twice as many of 1/60 s; from N = 128 on only h = 1/30 at 2 ranks, and only the policy,\n"
+            "CG + ML and the reference. `default` is the policy (`-hc_solver auto`, docs/options.md); `sor+fallback` is the\n"
+            "hybrid's default before it (`-hc_solver ksp`: Richardson + SOR, CG fallback); `direct` (CHOLMOD on one rank, MUMPS\n"
+            "on two) is the exactly solved step the distance is measured from (the largest difference of a coordinate at the last\n"
+            "step). KSP rtol is each solver's default (1e-6 here). `choice` counts the steps by the stats column `solver`.\n\n"
             "Issue 14's targets, defaults, h = 1/30, 2 ranks, simulated s per wall s: "
-            + ", ".join(f"{v} at N = {k}" for k, v in TARGETS.items()) + ".\n\n" + header + table)
+            + ", ".join(f"{v} at N = {k}" for k, v in TARGETS.items()) + ".\n\n" + header + table
+            + "\n## The paper's scenes at their own steps\n\nOne rank; the first step left out. The default must be no slower than"
+            " the solve before the policy (ratio >= 1 but for noise).\n\n" + paper_table)
         print(f"Wrote {doc}")
 
 

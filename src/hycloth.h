@@ -27,6 +27,15 @@ typedef enum {
 #define CLOTH_NUM_FAMILIES 3
 PETSC_EXTERN const char *const ClothSpringFamilies[];
 
+/* Which KSP solved a step's system, and why (-hc_solver; the stats column solver) */
+typedef enum {
+  CLOTH_CHOICE_KSP,        /* the step's own KSP: the integrator's solver with the -ksp_/-pc_ flags */
+  CLOTH_CHOICE_PREDICTED,  /* the stiff KSP (-hc_stiff_): the step's own was predicted to take more than -hc_solver_its */
+  CLOTH_CHOICE_STAGNATED,  /* the stiff KSP, from where the step's own stagnated */
+  CLOTH_CHOICE_REMEMBERED, /* the stiff KSP: the step is as stiff as one where the step's own stagnated */
+  CLOTH_CHOICE_ASKED       /* the stiff KSP: -hc_solver stiff */
+} ClothSolverChoice;
+
 /* What a step reports: the /stats row of the output file */
 typedef struct {
   PetscInt           step;
@@ -44,6 +53,8 @@ typedef struct {
   PetscReal          newton_residual;   /* |R| / (|h f| + |M v|) of the backward Euler residual after them (0: not measured) */
   PetscInt           contacts;          /* particles held on a collider inside the solve (-hc_contact solve) */
   PetscInt           ksp_fallbacks;     /* solves of the step that failed and were taken on by CG (-hc_ksp_fallback) */
+  PetscInt           solver;            /* ClothSolverChoice of its (last) solve: which KSP solved, and why (-hc_solver) */
+  PetscReal          solver_estimate;   /* -hc_solver auto: the iterations predicted for the step's own KSP (0: none) */
   PetscReal          wall_seconds;      /* wall time of this step */
 } ClothStats;
 

@@ -133,7 +133,8 @@ def test_step_frames(small_run):
 def test_stats_table(small_run):
     _, out = small_run
     fields = ["step", "time", "kinetic_energy", "potential_energy", "implicit_particles", "subregions", "largest_subregion", "crossing_subregions",
-              "ksp_iterations", "ksp_residual", "ksp_reason", "newton_iterations", "newton_residual", "contacts", "ksp_fallbacks", "wall_seconds"]
+              "ksp_iterations", "ksp_residual", "ksp_reason", "newton_iterations", "newton_residual", "contacts", "ksp_fallbacks", "wall_seconds",
+              "solver", "solver_estimate"]
     with h5py.File(out, "r") as f:
         stats = f["stats"][()]
     assert list(stats.dtype.names) == fields

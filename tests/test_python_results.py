@@ -144,13 +144,16 @@ def test_the_summary_says_what_the_large_step_options_did(tmp_path):
     # stiff springs at 1/30 s: SOR fails and CG takes over; with Newton iterations and a ball
     # dropped at that step, both show; a quiet run shows neither
     stiff = ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", 1 / 30, "-hc_steps", 5, "-hc_ks", 2500, "-hc_kc", 25000, "-hc_kshear", 1000, "-hc_kbend", 50]
+    policy = stiff + ["-hc_solver", "auto"]
+    stiff = stiff + ["-hc_solver", "ksp"]  # the paper's SOR every step: the CG fallback takes it on
     ball = ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", 1 / 30, "-hc_steps", 12, "-hc_effects", "gravity,sphere", "-hc_pins", "none",
             "-hc_orientation", "horizontal", "-hc_origin", "0,-0.5,0", "-hc_sphere_center", "0.5,0,-0.5", "-hc_newton_its", 5]
     summaries = {}
-    for name, args in (("stiff", stiff), ("ball", ball), ("quiet", ["-hc_nx", NX, "-hc_ny", NY, "-hc_steps", STEPS])):
+    for name, args in (("stiff", stiff), ("policy", policy), ("ball", ball), ("quiet", ["-hc_nx", NX, "-hc_ny", NY, "-hc_steps", STEPS])):
         run_hycloth(args + ["-hc_output", tmp_path / f"{name}.h5"], cwd=tmp_path)
         with hycloth.open(tmp_path / f"{name}.h5") as run:
             summaries[name] = run.summary()
     assert "solves taken on by the CG fallback" in summaries["stiff"]
+    assert "steps solved by the stiff KSP" in summaries["policy"] and "fallback" not in summaries["policy"]
     assert "Newton iterations up to" in summaries["ball"] and "particles held on colliders in the solve" in summaries["ball"]
-    assert not any(word in summaries["quiet"] for word in ("fallback", "Newton", "colliders"))
+    assert not any(word in summaries["quiet"] for word in ("fallback", "Newton", "colliders", "stiff KSP"))

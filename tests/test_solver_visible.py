@@ -31,8 +31,9 @@ def test_sbaij_runs_with_what_the_message_says(ranks):
 @pytest.mark.parametrize("integrator,ksp", [("hybrid", "richardson"), ("implicit", "cg")])
 def test_ksp_viewers_print(ranks, integrator, ksp):
     """-ksp_view and the other KSP viewers print: the matrix's first creation resets the KSP (its
-    size changes), which used to drop the viewers KSPSetFromOptions had made"""
-    out = run_hycloth(STIFF + ["-hc_integrator", integrator, "-ksp_view", "-ksp_view_pre", "-ksp_converged_reason",
+    size changes), which used to drop the viewers KSPSetFromOptions had made. The step's own KSP
+    (-hc_solver ksp); test_solver_policy.py shows them on the stiff KSP's solves."""
+    out = run_hycloth(STIFF + ["-hc_integrator", integrator, "-hc_solver", "ksp", "-ksp_view", "-ksp_view_pre", "-ksp_converged_reason",
                                "-ksp_view_final_residual"], ranks=ranks, cwd=REPO).stdout
     assert f"KSP Object: {ranks} MPI process" in out and f"type: {ksp}" in out, out[-3000:]
     assert "Linear solve converged due to" in out and "KSP final norm of residual" in out, out[-3000:]

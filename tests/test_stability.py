@@ -44,7 +44,7 @@ from hycloth import runs, stability
 from conftest import TIMEOUT, petsc_error_message
 
 H = 1 / 30
-ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
+ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor": 1e-6, "hybrid-default": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
 DRIVER = Path(__file__).resolve().parent / "stability_driver.py"
 
 # Newton iterations on backward Euler (src/integrators/newton.c) for the steps that move the cloth by about its
@@ -53,9 +53,10 @@ NEWTON = ["-hc_newton_its", 20]
 INTEGRATOR_ARGS = {
     "implicit": ["-hc_integrator", "implicit"],
     "hybrid": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG,
-    "hybrid-sor": ["-hc_integrator", "hybrid"],
-    "hybrid-sor-alone": ["-hc_integrator", "hybrid", "-hc_ksp_fallback", "none"],
-    "hybrid-sor-warn": ["-hc_integrator", "hybrid", "-hc_ksp_fallback", "none", "-hc_ksp_fail", "warn"],
+    "hybrid-default": ["-hc_integrator", "hybrid"],  # the solver policy (-hc_solver auto)
+    "hybrid-sor": ["-hc_integrator", "hybrid", "-hc_solver", "ksp"],  # the paper's SOR every step, the CG fallback
+    "hybrid-sor-alone": ["-hc_integrator", "hybrid", "-hc_solver", "ksp", "-hc_ksp_fallback", "none"],
+    "hybrid-sor-warn": ["-hc_integrator", "hybrid", "-hc_solver", "ksp", "-hc_ksp_fallback", "none", "-hc_ksp_fail", "warn"],
     "implicit-newton": ["-hc_integrator", "implicit"] + NEWTON,
     "hybrid-newton": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG + NEWTON,
     "implicit-project": ["-hc_integrator", "implicit", "-hc_contact", "project"],
@@ -530,14 +531,15 @@ def default_sor_case():
     """stiff_1e2 with the hybrid's default solver: Richardson + SOR with its CG fallback, alone
     (failing loudly), and alone with -hc_ksp_fail warn."""
     case = CASE_BY_NAME["stiff_1e2"]
-    return Case(case.name, case.what, case.criterion, case.args, {"hybrid-sor": "stable", "hybrid-sor-alone": "solve fails", "hybrid-sor-warn": "stable"},
-                strain=case.strain)
+    return Case(case.name, case.what, case.criterion, case.args,
+                {"hybrid-default": "stable", "hybrid-sor": "stable", "hybrid-sor-alone": "solve fails", "hybrid-sor-warn": "stable"}, strain=case.strain)
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_default_sor_falls_back_to_cg_on_stiff_springs(tmp_path, ranks):
     """The hybrid's Richardson + SOR (omega 1, at most 2000 sweeps) at 100 times the default
-    stiffness and h = 1/30 s cannot reach rtol 1e-6 (finding 1). By default (-hc_ksp_fallback cg)
+    stiffness and h = 1/30 s cannot reach rtol 1e-6 (finding 1): the solver policy, the default,
+    gives those steps to the stiff KSP, with no fallback. Under -hc_solver ksp (-hc_ksp_fallback cg)
     CG takes each failed solve on: the run is stable by the case's criterion, and its stats count
     the fallbacks. Alone (-hc_ksp_fallback none) the run must stop at its first step naming it
     (DIVERGED_ITS), its file readable and incomplete; with -hc_ksp_fail warn the same inexact
@@ -549,6 +551,11 @@ def test_default_sor_falls_back_to_cg_on_stiff_springs(tmp_path, ranks):
     with h5py.File(tmp_path / f"{case.name}_hybrid-sor_{ranks}.h5", "r") as f:
         stats = f["stats"][()]
     assert stats["ksp_fallbacks"].sum() > 0 and np.all(stats["ksp_reason"] > 0)
+    assert np.all(stats["ksp_residual"] <= 1e-6), stats["ksp_residual"].max()
+    # the default, the solver policy, sends these steps to the stiff KSP and never falls back
+    with h5py.File(tmp_path / f"{case.name}_hybrid-default_{ranks}.h5", "r") as f:
+        stats = f["stats"][()]
+    assert stats["ksp_fallbacks"].sum() == 0 and np.all(stats["solver"][stats["implicit_particles"] > 0] > 0)
     assert np.all(stats["ksp_residual"] <= 1e-6), stats["ksp_residual"].max()
 
 

@@ -48,6 +48,8 @@ cdef extern from "hycloth.h" nogil:
         PetscReal newton_residual
         PetscInt  contacts
         PetscInt  ksp_fallbacks
+        PetscInt  solver
+        PetscReal solver_estimate
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)

@@ -438,6 +438,10 @@ class Results:
                 notes.append(f"up to {int(stats['contacts'].max())} particles held on colliders in the solve")
             if "ksp_fallbacks" in names and stats["ksp_fallbacks"].sum() > 0:
                 notes.append(f"{int(stats['ksp_fallbacks'].sum())} solves taken on by the CG fallback")
+            if "solver" in names and (stats["solver"] > 0).any():
+                stagnated = int((stats["solver"] == 2).sum())
+                notes.append(f"{int((stats['solver'] > 0).sum())} steps solved by the stiff KSP (-hc_solver)"
+                             + (f", {stagnated} of them after the step's own KSP stagnated" if stagnated else ""))
             if notes:
                 lines.append("  " + "; ".join(notes))
         lines += [f"  resumed at {line}" for line in self.resumed]

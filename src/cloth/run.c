@@ -53,6 +53,8 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.newton_residual     = report.newton_residual;
     cloth->stats.contacts            = report.contacts;
     cloth->stats.ksp_fallbacks       = report.ksp_fallbacks;
+    cloth->stats.solver              = report.solver;
+    cloth->stats.solver_estimate     = report.solver_estimate;
   }
   cloth->step++;
   cloth->time = cloth->step * cloth->dt;

@@ -53,6 +53,7 @@ PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
                                      : cloth->contact->solve ? "in the solve"
                                                              : "projected after the step"));
     PetscCall(KSPView(cloth->system->ksp, viewer));
+    PetscCall(ClothSolverView(cloth, viewer));
   }
   PetscCall(PetscViewerASCIIPopTab(viewer));
   PetscFunctionReturn(0);

@@ -51,8 +51,10 @@ static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV, ClothStepReport *rep
     if (round) PetscCall(ClothContactDetect(cloth, DV, &added));
     if (!added) break;
     PetscCall(ClothSystemSolve(cloth, DV, &solve));
-    report->ksp_reason   = solve.reason;
-    report->ksp_residual = solve.residual;
+    report->ksp_reason      = solve.reason;
+    report->ksp_residual    = solve.residual;
+    report->solver          = solve.solver;
+    report->solver_estimate = solve.estimate;
     PetscCall(ClothNewtonIterate(cloth, DV, &newton));
     if (newton.iterations > 1) {
       report->ksp_reason   = newton.reason;

@@ -23,8 +23,8 @@ typedef struct {
   double time, kinetic_energy, potential_energy;
   int    implicit_particles, subregions, largest_subregion, crossing_subregions, ksp_iterations;
   double ksp_residual;
-  int    ksp_reason, newton_iterations, contacts, ksp_fallbacks;
-  double newton_residual, wall_seconds;
+  int    ksp_reason, newton_iterations, contacts, ksp_fallbacks, solver;
+  double newton_residual, wall_seconds, solver_estimate;
 } StatsRow;
 
 struct _ClothOutput {
@@ -144,6 +144,8 @@ static hid_t StatsType(void)
   STATS_FIELD(contacts, H5T_NATIVE_INT);
   STATS_FIELD(ksp_fallbacks, H5T_NATIVE_INT);
   STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(solver, H5T_NATIVE_INT);
+  STATS_FIELD(solver_estimate, H5T_NATIVE_DOUBLE);
 #undef STATS_FIELD
   return type;
 }
@@ -483,6 +485,8 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->contacts            = (int)s->contacts;
   row->ksp_fallbacks       = (int)s->ksp_fallbacks;
   row->wall_seconds        = s->wall_seconds;
+  row->solver              = (int)s->solver;
+  row->solver_estimate     = s->solver_estimate;
   PetscFunctionReturn(0);
 }
 

@@ -106,7 +106,8 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatCreateVecs(cloth->system->A, &cloth->system->dv, &cloth->system->b));
   PetscCall(ClothSystemComposeRowKeys(cloth)); /* -pc_type hcmcsor colours the rows by them (mcsor.c) */
   PetscCall(VecDuplicate(cloth->system->b, &cloth->system->r));
-  PetscCall(ClothSystemSetOperators(cloth, cloth->system->ksp, cloth->system->A, PETSC_TRUE)); /* the size changes */
+  PetscCall(ClothSystemSetOperators(cloth, cloth->system->ksp, cloth->system->A, PETSC_TRUE));                                     /* the size changes */
+  if (cloth->system->ksp_stiff) PetscCall(ClothSystemSetOperators(cloth, cloth->system->ksp_stiff, cloth->system->A, PETSC_TRUE)); /* policy.c */
   PetscCall(PetscFree5(dnnz, onnz, dnnzu, onnzu, fill));
   PetscCall(PetscLogEventEnd(CLOTH_Prealloc, cloth, 0, 0, 0));
   PetscFunctionReturn(0);

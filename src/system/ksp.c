@@ -40,6 +40,7 @@ PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *PetscOptionsObject, C
                       "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP",
                       solve, 2, &mode, NULL));
   system->local_solve = (PetscBool)mode;
+  PetscCall(ClothSolverSetFromOptions(PetscOptionsObject, cloth));
   PetscFunctionReturn(0);
 }
 
@@ -50,6 +51,7 @@ PetscErrorCode ClothSystemSetUp(Cloth cloth)
   if (!ClothHasSystem(cloth)) PetscFunctionReturn(0);
   PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->system->ksp));
   PetscCall(ClothSystemConfigureKSP(cloth, cloth->system->ksp));
+  PetscCall(ClothSolverWatchKSP(cloth, cloth->system->ksp));
   PetscFunctionReturn(0);
 }
 
@@ -68,6 +70,7 @@ PetscErrorCode ClothSystemDestroy(ClothSystem *system)
   PetscCall(VecDestroy(&s->r));
   PetscCall(KSPDestroy(&s->ksp));
   PetscCall(KSPDestroy(&s->fallback_ksp));
+  PetscCall(KSPDestroy(&s->ksp_stiff));
   PetscCall(KSPDestroy(&s->ksp_local));
   PetscCall(KSPDestroy(&s->ksp_cross));
   PetscCall(MatDestroy(&s->A_local));

@@ -93,13 +93,19 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
     PetscCall(ResidualNorm(cloth, &rnorm));
     if (rnorm > bnorm) PetscCall(VecSet(cloth->system->dv, 0));
   }
-  report->fallbacks = 0;
+  report->fallbacks  = 0;
+  report->iterations = 0;
+  PetscCall(ClothSolverChoose(cloth, report)); /* -hc_solver (policy.c) */
   if (cloth->system->local_solve) PetscCall(ClothSystemSolveLocal(cloth, report));
-  else {
+  else if (report->solver == CLOTH_CHOICE_KSP) {
+    PetscBool stiff;
+
     PetscCall(KSPSolve(cloth->system->ksp, cloth->system->b, cloth->system->dv));
     PetscCall(KSPGetIterationNumber(cloth->system->ksp, &report->iterations));
     PetscCall(KSPGetConvergedReason(cloth->system->ksp, &report->reason));
-  }
+    PetscCall(ClothSolverAfterKSP(cloth, report, &stiff));
+    if (stiff) PetscCall(ClothSolverSolveStiff(cloth, X, report));
+  } else PetscCall(ClothSolverSolveStiff(cloth, X, report));
   if (report->reason < 0 && cloth->system->fallback) PetscCall(SolveFallback(cloth, report));
   /* the true residual, whatever norm the KSP used (none, for fixed SOR sweeps) */
   PetscCall(ResidualNorm(cloth, &rnorm));

@@ -6,30 +6,55 @@
 
 #include "clothimpl.h"
 
+/* -hc_solver (policy.c) */
+typedef enum {
+  CLOTH_SOLVER_AUTO,
+  CLOTH_SOLVER_KSP,
+  CLOTH_SOLVER_STIFF
+} ClothSolverKind;
+PETSC_INTERN const char *const ClothSolverKinds[];
+
+/* The stagnation test's state (policy.c); the step's own KSP owns it */
+typedef struct {
+  void     *converged; /* KSPConvergedDefault's context */
+  PetscInt  its;       /* -hc_solver_its */
+  PetscBool on;        /* this solve may stagnate */
+  PetscBool stagnated; /* it did */
+  PetscReal rnorm0;    /* its first residual norm */
+} ClothWatch;
+
 struct _ClothSystem {
   /* options */
-  PetscBool    fail_error;     /* -hc_ksp_fail error */
-  PetscBool    explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
-  PetscBool    fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
-  PetscBool    aij_fill;       /* -hc_aij_fill: refill AIJ values in place */
-  PetscBool    local_solve;    /* -hc_subregion_solve local */
+  PetscBool       fail_error;     /* -hc_ksp_fail error */
+  PetscBool       explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
+  PetscBool       fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
+  PetscBool       aij_fill;       /* -hc_aij_fill: refill AIJ values in place */
+  PetscBool       local_solve;    /* -hc_subregion_solve local */
   /* the matrix, its vectors and its solvers */
-  Mat          A;
-  Vec          b, dv, r;
-  KSP          ksp, fallback_ksp;
+  Mat             A;
+  Vec             b, dv, r;
+  KSP             ksp, fallback_ksp;
   /* this rank's rows as 3x3 blocks, filled per spring and handed to the Mat one row at a time */
-  PetscInt    *blk_ptr, *blk_col; /* the pattern's block rows (split.h: its rows and springs) */
+  PetscInt       *blk_ptr, *blk_col; /* the pattern's block rows (split.h: its rows and springs) */
   /* 4 per local spring, the blocks of (end, end) and (end, other) per end: this step's (-1 but for
      implicit springs), and the pattern's (pslot = slot + 4 ns, one allocation) */
-  PetscInt    *slot, *pslot;
-  PetscScalar *blk_val;
-  PetscInt     npreallocs; /* matrices made and preallocated in this run (log event ClothPrealloc) */
-  PetscInt    *aij_pos;    /* where each block value lives in the AIJ arrays (aijfill.c) */
-  PetscBool    aij_mapped; /* aij_pos is valid for the current matrix */
+  PetscInt       *slot, *pslot;
+  PetscScalar    *blk_val;
+  PetscInt        npreallocs; /* matrices made and preallocated in this run (log event ClothPrealloc) */
+  PetscInt       *aij_pos;    /* where each block value lives in the AIJ arrays (aijfill.c) */
+  PetscBool       aij_mapped; /* aij_pos is valid for the current matrix */
+  /* -hc_solver (policy.c): the choice's options, the stiff KSP, and what the policy remembers */
+  ClothSolverKind solver;
+  PetscInt        solver_its, direct_max; /* -hc_solver_its, -hc_solver_direct_max */
+  PetscBool       rigid_body;             /* -hc_solver_rigid_body */
+  KSP             ksp_stiff;
+  ClothWatch     *watch;        /* the step's own KSP's stagnation test (NULL: none) */
+  PetscReal       stiffness;    /* S of this step */
+  PetscReal       stagnated_at; /* the smallest S at which it stagnated (0: never) */
   /* -hc_subregion_solve local: the subregions inside a rank, and those across ranks */
-  KSP          ksp_local, ksp_cross;
-  Mat          A_local, A_cross;
-  Vec          b_local, x_local;
+  KSP             ksp_local, ksp_cross;
+  Mat             A_local, A_cross;
+  Vec             b_local, x_local;
 };
 typedef struct _ClothSystem *ClothSystem;
 
@@ -39,6 +64,8 @@ typedef struct {
   PetscInt           fallbacks;  /* 1: it failed and CG took it on */
   KSPConvergedReason reason;
   PetscReal          residual; /* true relative residual ||b - A dv|| / ||b|| */
+  PetscInt           solver;   /* ClothSolverChoice: which KSP solved, and why */
+  PetscReal          estimate; /* the policy's predicted iterations of the step's own KSP (0: none) */
 } ClothSolveReport;
 
 PETSC_INTERN PetscErrorCode ClothSystemCreate(ClothSystem *);
@@ -54,6 +81,14 @@ PETSC_INTERN PetscErrorCode ClothSystemSolveLocal(Cloth, ClothSolveReport *);
 PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJCreateSeq(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
+
+/* -hc_solver: the policy (policy.c) */
+PETSC_INTERN PetscErrorCode ClothSolverSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode ClothSolverWatchKSP(Cloth, KSP);
+PETSC_INTERN PetscErrorCode ClothSolverChoose(Cloth, ClothSolveReport *);
+PETSC_INTERN PetscErrorCode ClothSolverAfterKSP(Cloth, ClothSolveReport *, PetscBool *);
+PETSC_INTERN PetscErrorCode ClothSolverSolveStiff(Cloth, Vec, ClothSolveReport *);
+PETSC_INTERN PetscErrorCode ClothSolverView(Cloth, PetscViewer);
 
 /* -pc_type hcmcsor: multicolour block SOR, Gauss-Seidel across ranks (mcsor.c) */
 #define PCHCMCSOR "hcmcsor"

@@ -14,6 +14,7 @@ MESHES = REPO / "meshes"
 SCENES = ["drape_25x9", "drape_32x32", "flag", "flag_hem", "hanging", "pendulum", "sphere_drape", "tablecloth"]
 INTEGRATORS = ["explicit", "rk4", "implicit", "hybrid"]
 STEPS = 100
+SOLVER = ["-hc_solver", "ksp"]
 
 
 def scene(name):
@@ -56,4 +57,7 @@ def cases():
         "default-hybrid-metis-recursive-2": (2, ["-hc_nx", "20", "-hc_ny", "20", "-hc_partition", "metis_recursive", "-hc_dt", "0.003"]),
     }
     out.update(variants)
-    return out
+    # the references were made before the solver policy (issue 14): they run with the solve they were
+    # made with, each integrator's own KSP every step; the policy's trajectories are checked against
+    # the exactly solved step in tests/test_solver_policy.py
+    return {name: (ranks, args + SOLVER) for name, (ranks, args) in out.items()}

@@ -1,0 +1,82 @@
+"""Benchmark, not a test (issue 14, item 2): how far the trajectory of each KSP tolerance ends from
+the exactly solved one (a sparse Cholesky solve of the same step's system, same h), as a share of
+the cloth's size (its rest extent), after 2 s: on the stiff drape under the policy's iterative
+stiff solver (CG + ML, -hc_solver_direct_max 0; at these sizes the policy itself factors, which no
+tolerance touches) and on the paper's scenes at their own steps under the policy (SOR there). The
+default tolerance is the loosest whose every trajectory stays within 1% of the cloth's size.
+Writes docs/tolerance.md.
+    scripts/tolerance_bench [--quick]"""
+import argparse
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+from hycloth import runs
+
+REPO = Path(__file__).resolve().parents[1]
+RTOLS = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-8]
+EXACT = ["-hc_solver", "stiff", "-hc_stiff_ksp_type", "preonly", "-hc_stiff_pc_type", "cholesky", "-hc_stiff_pc_factor_mat_solver_type", "cholmod"]
+# (name, scene file, steps: 2 s, options that choose the solver under test)
+CASES = [
+    ("stiff drape N = 32, CG + ML", "stiff_drape", 60, ["-hc_nx", 32, "-hc_ny", 32, "-hc_solver", "stiff", "-hc_solver_direct_max", 0]),
+    ("stiff drape N = 64, CG + ML", "stiff_drape", 60, ["-hc_nx", 64, "-hc_ny", 64, "-hc_solver", "stiff", "-hc_solver_direct_max", 0]),
+    ("paper's drape 25x9, policy (SOR)", "drape_25x9", 2000, []),
+    ("paper's drape 32x32, policy (SOR)", "drape_32x32", 2000, []),
+    ("flag, policy (SOR)", "flag", 2000, []),
+]
+
+
+def run(work, scene, steps, options):
+    out = work / "run.h5"
+    out.unlink(missing_ok=True)
+    args = ["-options_file_yaml", REPO / "meshes" / f"{scene}.yaml", "-hc_steps", steps, "-hc_output", out, "-hc_output_every", steps,
+            "-hc_progress", "false"] + options
+    runs.run(args, 1, timeout=None, check=True)
+    with h5py.File(out) as f:
+        stats = f["stats"][:]
+        x = np.array(f["steps"][f"{steps:06d}"]["position"])
+        rest = np.array(f["mesh/rest_position"])
+    size = (rest.max(axis=0) - rest.min(axis=0)).max()
+    return x, size, stats["ksp_iterations"].mean(), 1 / stats["wall_seconds"][1:].mean()
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="the first case, 6 steps, two tolerances: checks the script runs")
+    args = p.parse_args()
+    cases = [(CASES[0][0], CASES[0][1], 6, CASES[0][3])] if args.quick else CASES
+    rtols = RTOLS[:2] if args.quick else RTOLS
+    rows, worst = [], {r: 0.0 for r in rtols}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for name, scene, steps, options in cases:
+            exact, size, _, _ = run(work, scene, steps, EXACT)
+            for rtol in rtols:
+                x, _, its, rate = run(work, scene, steps, options + ["-ksp_rtol", rtol, "-hc_stiff_ksp_rtol", rtol])
+                share = np.abs(x - exact).max() / size
+                worst[rtol] = max(worst[rtol], share)
+                rows.append((name, f"{rtol:g}", f"{100 * share:.3g}%", f"{its:.1f}", f"{rate:.3g}"))
+                print(" | ".join(rows[-1]), flush=True)
+    within = [r for r in rtols if worst[r] <= 0.01]
+    loosest = max(within) if within else None
+    table = ("| case | -ksp_rtol | distance from the exact solve / cloth size, after 2 s | KSP its / step | steps / s |\n|---|---|---|---|---|\n"
+             + "".join("| " + " | ".join(row) + " |\n" for row in rows))
+    verdict = (f"The loosest tolerance within 1% of the cloth's size in every case: **{loosest:g}** "
+               f"(its worst case {100 * worst[loosest]:.3g}%)." if loosest else "No tolerance stays within 1% in every case.")
+    print(verdict)
+    if not args.quick:
+        (REPO / "docs" / "tolerance.md").write_text(
+            "# What the KSP tolerance costs in accuracy\n\n"
+            "Made by `scripts/tolerance_bench` (a benchmark, not a test). Each case runs 2 s of simulated time at each\n"
+            "`-ksp_rtol` (the stiff KSP's too) and is compared with the same run solved exactly at every step (sparse\n"
+            "Cholesky, CHOLMOD, same h and split): the largest difference of a coordinate at the end, as a share of the\n"
+            "cloth's size (the largest extent of its rest shape). One rank. The stiff drape is solved by the policy's\n"
+            "iterative stiff solver (CG + ML), which it uses above `-hc_solver_direct_max` rows; at these sizes the policy\n"
+            "factors, and no tolerance applies. The paper's scenes run under the policy, which keeps SOR there.\n\n"
+            + table + "\n" + verdict + "\n")
+        print("Wrote docs/tolerance.md")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""The solver policy, -hc_solver auto (issue 14, src/system/policy.c): the step's own KSP (the
+paper's Richardson + SOR for the hybrid) solves a soft scene, the stiff KSP a stiff one; the choice
+follows the stated rule (predicted iterations against -hc_solver_its) step by step; a solve that
+stagnates switches early and the policy remembers it; every choice reaches the exactly solved
+trajectory to its tolerance at 1 and 2 ranks; -hc_view says what was chosen, and -ksp_view shows
+the stiff KSP's solves too."""
+import h5py
+import numpy as np
+import pytest
+from hycloth import runs
+
+from conftest import REPO, TIMEOUT
+
+KSP, PREDICTED, STAGNATED, REMEMBERED, ASKED = range(5)
+STIFF = ["-options_file_yaml", REPO / "meshes" / "stiff_drape.yaml", "-hc_nx", 10, "-hc_ny", 10, "-hc_steps", 15]
+SOFT = ["-options_file_yaml", REPO / "meshes" / "drape_25x9.yaml", "-hc_steps", 60]
+DIRECT = ["-hc_solver", "stiff", "-hc_stiff_ksp_type", "preonly", "-hc_stiff_pc_type", "cholesky", "-hc_stiff_pc_factor_mat_solver_type", "mumps"]
+
+
+def run(tmp_path, args, ranks=1, name="run.h5"):
+    out = tmp_path / name
+    result = runs.run([*args, "-hc_output_every", 1000000, "-hc_progress", "false"], ranks, cwd=tmp_path, output=out, timeout=TIMEOUT, check=True)
+    with h5py.File(out) as f:
+        last = sorted(f["steps"])[-1]
+        return f["stats"][:], np.array(f["steps"][last]["position"]), result.stdout
+
+
+@pytest.mark.parametrize("integrator", ["hybrid", "implicit"])
+def test_soft_scene_keeps_the_steps_own_solver(tmp_path, integrator):
+    """The paper's drape at its step: SOR (CG + Jacobi for implicit) converges in a few
+    iterations, predicted and measured, and solves every step; the trajectory is that of
+    -hc_solver ksp, the solve before the policy, to the last bit"""
+    stats, x, _ = run(tmp_path, SOFT + ["-hc_integrator", integrator])
+    solved = stats["implicit_particles"] > 0
+    assert solved.any()
+    assert (stats["solver"][solved] == KSP).all()
+    # the rule's prediction is under -hc_solver_its (200), and above what SOR then takes
+    assert (stats["solver_estimate"][solved] > 0).all() and (stats["solver_estimate"] <= 200).all()
+    assert (stats["ksp_iterations"][solved] <= stats["solver_estimate"][solved]).all()
+    _, before, _ = run(tmp_path, SOFT + ["-hc_integrator", integrator, "-hc_solver", "ksp"], name="ksp.h5")
+    assert np.array_equal(x, before)
+
+
+@pytest.mark.parametrize("integrator", ["hybrid", "implicit"])
+def test_stiff_scene_goes_to_the_stiff_solver(tmp_path, integrator):
+    """The stiff drape at 1/30 s: SOR would take thousands of sweeps, CG + Jacobi hundreds; every step is predicted
+    past -hc_solver_its and solved by the stiff KSP (Cholesky at this size: one iteration)"""
+    stats, _, _ = run(tmp_path, STIFF + ["-hc_integrator", integrator])
+    assert (stats["solver"] == PREDICTED).all()
+    assert (stats["solver_estimate"] > 200).all()  # -hc_solver_its
+    assert (stats["ksp_iterations"] == 1).all() and (stats["ksp_fallbacks"] == 0).all()
+
+
+def test_choice_follows_the_rule_step_by_step(tmp_path):
+    """The hanging cloth released stretched by 30%: the prediction falls from about 300 sweeps to
+    about 50 as it relaxes. With -hc_solver_its at the median prediction of the run, each step's
+    choice is exactly: the stiff KSP when its prediction is above -hc_solver_its"""
+    scene = ["-options_file_yaml", REPO / "meshes" / "hanging.yaml", "-hc_initial_stretch", 1.3, "-hc_dt", 0.003, "-hc_steps", 60]
+    stats, _, _ = run(tmp_path, scene + ["-hc_solver_its", 1000000])
+    estimates = stats["solver_estimate"][stats["implicit_particles"] > 0]
+    assert (stats["solver"] == KSP).all() and estimates.max() > 2 * estimates.min()
+    bound = int(np.median(estimates))
+    stats, _, _ = run(tmp_path, scene + ["-hc_solver_its", bound], name="bound.h5")
+    solved = stats["implicit_particles"] > 0
+    predicted = stats["solver_estimate"][solved] > bound
+    assert predicted.any() and (~predicted).any()
+    choice = stats["solver"][solved]
+    assert (choice[predicted] == PREDICTED).all()
+    # at most the bound: the step's own KSP solves, unless it stagnated (measured past the bound)
+    assert np.isin(choice[~predicted], [KSP, STAGNATED, REMEMBERED]).all() and (choice[~predicted] == KSP).any()
+
+
+def test_stagnation_switches_early_and_is_remembered(tmp_path):
+    """SOR relaxed to omega 0.02 converges far slower than the rule predicts for SOR: the first
+    step stops it after a few sweeps (measured rate past -hc_solver_its) and the stiff KSP goes on;
+    later steps as stiff go to the stiff KSP at once"""
+    stats, x, _ = run(tmp_path, SOFT + ["-hc_steps", 20, "-hc_ks", 2000, "-pc_sor_omega", 0.02])
+    solved = stats["solver"][stats["implicit_particles"] > 0]
+    assert solved[0] == STAGNATED
+    assert (np.isin(solved, [STAGNATED, REMEMBERED])).all() and (solved == REMEMBERED).any()
+    # stopped early: far fewer iterations than -ksp_max_it (2000), no CG fallback
+    assert (stats["ksp_iterations"] < 50).all() and (stats["ksp_fallbacks"] == 0).all()
+    _, exact, _ = run(tmp_path, SOFT + ["-hc_steps", 20, "-hc_ks", 2000] + DIRECT, name="direct.h5")
+    assert np.abs(x - exact).max() < 1e-6
+
+
+CHOICES = {
+    "auto": [],
+    "ksp": ["-hc_solver", "ksp"],  # SOR, taken on by the CG fallback
+    "stiff-direct": ["-hc_solver", "stiff"],
+    "stiff-amg": ["-hc_solver", "stiff", "-hc_solver_direct_max", 0],
+}
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.parametrize("choice", CHOICES)
+def test_every_choice_reaches_the_exact_trajectory(tmp_path, choice, ranks):
+    """Each choice, at rtol 1e-6, ends within 1e-4 m (1e-4 of the cloth's size) of the exactly
+    solved run (MUMPS Cholesky, 1 rank) after 15 steps of the stiff drape"""
+    _, exact, _ = run(tmp_path, STIFF + DIRECT, name="direct.h5")
+    stats, x, _ = run(tmp_path, STIFF + CHOICES[choice], ranks=ranks)
+    assert np.abs(x - exact).max() < 1e-4
+    assert (stats["ksp_residual"] < 1e-5).all()
+
+
+def test_view_says_what_is_chosen_and_ksp_view_shows_the_stiff_solve(tmp_path):
+    _, _, out = run(tmp_path, STIFF + ["-hc_steps", 2, "-hc_view", "-ksp_view", "-ksp_converged_reason"])
+    assert "solver: auto: the step's own KSP while it is predicted" in out, out[-3000:]
+    assert "stiff KSP: sparse Cholesky" in out, out[-3000:]
+    # the stiff KSP's solve, shown by -ksp_view: a Cholesky factorisation, once per step
+    assert out.count("type: cholesky") >= 2 and "Linear hc_stiff_ solve converged due to" in out, out[-3000:]
+
+
+def test_flags_win(tmp_path):
+    """-ksp_type or -pc_type given: the user's solver runs every step (-hc_solver ksp), unless
+    -hc_solver says otherwise"""
+    stats, _, out = run(tmp_path, STIFF + ["-hc_steps", 3, "-ksp_type", "cg", "-pc_type", "jacobi", "-ksp_max_it", 10000, "-hc_view"])
+    assert (stats["solver"] == KSP).all() and "solver: ksp" in out
+    stats, _, _ = run(tmp_path, STIFF + ["-hc_steps", 3, "-ksp_type", "cg", "-pc_type", "jacobi", "-hc_solver", "auto"], name="auto.h5")
+    assert (stats["solver"] == PREDICTED).all()
