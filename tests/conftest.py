@@ -25,11 +25,6 @@ os.environ.setdefault("OMPI_MCA_odls_base_sigkill_timeout", "0")
 for _name, _value in (("OMPI_MCA_ess_singleton_isolated", "1"), ("OMPI_MCA_pml", "ob1"), ("OMPI_MCA_btl", "self,vader")):
     os.environ.setdefault(_name, _value)
 
-# PETSc's vector reductions (dot products, norms) run on BLAS, OpenBLAS here (scripts/setup), whose
-# kernels are chosen per CPU and round differently: the tests compare trajectories to the last
-# bits (tests/reference/), so every run takes the kernels the references were made with
-os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
-
 # A small cloth and a short run, so that each test takes about a second
 SMALL = ["-hc_nx", "8", "-hc_ny", "8", "-hc_steps", "20"]
 

@@ -16,7 +16,7 @@
    few of them, not after -ksp_max_it), and the stiff KSP goes on from its last iterate; the policy
    then remembers that S and sends every later step as stiff to the stiff KSP at once.
 
-   The stiff KSP: a sparse Cholesky solve (MUMPS) for systems of
+   The stiff KSP: a sparse Cholesky solve (CHOLMOD on one rank, MUMPS across ranks) for systems of
    at most -hc_solver_direct_max rows, CG with algebraic multigrid (ML, or GAMG in a PETSc without
    ML) given the rigid-body near-null space of the current positions above that. Its flags win:
    -hc_stiff_ksp_type, -hc_stiff_pc_type, ...
@@ -30,10 +30,10 @@
 
 const char *const ClothSolverKinds[] = {"auto", "ksp", "stiff"};
 
-/* the rows up to which the stiff KSP factors the system, measured on the stiff drape at 2 ranks
-   (docs/options.md): MUMPS is 3.8 times faster a step than CG + ML at N = 128 (49152 rows) and
-   about as fast at N = 256 (196608 rows) while the cloth is still flat, the easiest steps for ML */
-#define DIRECT_MAX_DEFAULT 200000
+/* the rows under which the stiff KSP factors the system: measured in docs/solver.md (at N = 64,
+   12288 rows, Cholesky and CG + ML take about as long a step; at N = 128 Cholesky is 3 times
+   slower) */
+#define DIRECT_MAX_DEFAULT 12288
 #define SOLVER_ITS_DEFAULT 200
 #define STAGNATION_START   5 /* iterations before the measured rate is believed */
 
@@ -119,11 +119,13 @@ PetscErrorCode ClothSolverWatchKSP(Cloth cloth, KSP ksp)
 static PetscErrorCode CreateStiffKSP(Cloth cloth)
 {
   ClothSystem s = cloth->system;
+  PetscMPIInt size;
   PetscReal   rtol, abstol;
   PC          pc;
   PetscBool   preonly;
 
   PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
   PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &s->ksp_stiff));
   PetscCall(KSPSetOptionsPrefix(s->ksp_stiff, "hc_stiff_"));
   PetscCall(KSPGetPC(s->ksp_stiff, &pc));
@@ -132,7 +134,7 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   if (3 * cloth->split->npattern_global <= s->direct_max) {
     PetscCall(KSPSetType(s->ksp_stiff, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
-    PetscCall(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
+    PetscCall(PCFactorSetMatSolverType(pc, size == 1 ? MATSOLVERCHOLMOD : MATSOLVERMUMPS));
   } else {
     PetscCall(KSPSetType(s->ksp_stiff, KSPCG));
     PetscCall(KSPSetNormType(s->ksp_stiff, KSP_NORM_UNPRECONDITIONED));
@@ -331,7 +333,7 @@ PetscErrorCode ClothSolverView(Cloth cloth, PetscViewer viewer)
                              s->solver_its));
   else PetscCall(PetscViewerASCIIPrintf(viewer, "solver: stiff, the stiff KSP (-hc_stiff_) every step\n"));
   PetscCall(PetscViewerASCIIPrintf(viewer, "stiff KSP: %s for at most %" PetscInt_FMT " rows (-hc_solver_direct_max), CG + %s above%s\n",
-                                   "sparse Cholesky (MUMPS)", s->direct_max,
+                                   "sparse Cholesky (CHOLMOD on one rank, MUMPS across ranks)", s->direct_max,
 #if defined(PETSC_HAVE_ML)
                                    "ML",
 #else

@@ -4,11 +4,7 @@ subregion solves, 2 ranks, ghost forces, AIJ refill, mesh input, moving pins, re
 
 `make_reference.py` ran these once on the code before the architecture change (issue 12) and
 stored the positions and velocities after the last step in `trajectories.npz`;
-`tests/test_reference_trajectories.py` runs them again and compares. They were made again once,
-on 2026-12-19 (issue 14), when the BLAS under PETSc became OpenBLAS (pinned to its Haswell
-kernels, tests/conftest.py) in place of the reference BLAS: its reductions sum in another order
-(rk4 moved by 1e-11, the contact scenes, which amplify any difference, by up to 3e-2), and the
-code as it was then still gave the earlier trajectories to 1e-12 under the reference BLAS."""
+`tests/test_reference_trajectories.py` runs them again and compares."""
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
