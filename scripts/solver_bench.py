@@ -110,7 +110,7 @@ def main():
         paper = []
         for name, steps in [] if args.quick else PAPER:
             now, before = paper_scene(work, name, steps, []), paper_scene(work, name, steps, ["-hc_solver", "ksp"])
-            paper.append((name, steps, f"{now[0]:.4g}", f"{before[0]:.4g}", f"{now[0] / before[0]:.3f}", f"{now[1]:.1f}", f"{before[1]:.1f}", now[2]))
+            paper.append((name, str(steps), f"{now[0]:.4g}", f"{before[0]:.4g}", f"{now[0] / before[0]:.3f}", f"{now[1]:.1f}", f"{before[1]:.1f}", now[2]))
             print(" | ".join(paper[-1]), flush=True)
     header = ("| N | h | ranks | solver | sim s / wall s | steps / s | KSP its / step | fallbacks | choice (steps) | max strain | distance from direct (m) |\n"
               "|---|---|---|---|---|---|---|---|---|---|---|\n")

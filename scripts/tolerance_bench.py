@@ -17,13 +17,17 @@ from hycloth import runs
 REPO = Path(__file__).resolve().parents[1]
 RTOLS = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-8]
 EXACT = ["-hc_solver", "stiff", "-hc_stiff_ksp_type", "preonly", "-hc_stiff_pc_type", "cholesky", "-hc_stiff_pc_factor_mat_solver_type", "cholmod"]
-# (name, scene file, steps: 2 s, options that choose the solver under test)
+# the same exact step by another factorisation: how far two exact trajectories of the scene drift
+# apart from round-off alone (a chaotic scene, the flag in gusts, magnifies any difference)
+FLOOR = EXACT[:-1] + ["mumps"]
+# (name, scene file, steps: 2 s, the scene's own options, the options that choose the solver under test)
+STIFF_ML = ["-hc_solver", "stiff", "-hc_solver_direct_max", 0]
 CASES = [
-    ("stiff drape N = 32, CG + ML", "stiff_drape", 60, ["-hc_nx", 32, "-hc_ny", 32, "-hc_solver", "stiff", "-hc_solver_direct_max", 0]),
-    ("stiff drape N = 64, CG + ML", "stiff_drape", 60, ["-hc_nx", 64, "-hc_ny", 64, "-hc_solver", "stiff", "-hc_solver_direct_max", 0]),
-    ("paper's drape 25x9, policy (SOR)", "drape_25x9", 2000, []),
-    ("paper's drape 32x32, policy (SOR)", "drape_32x32", 2000, []),
-    ("flag, policy (SOR)", "flag", 2000, []),
+    ("stiff drape N = 32, CG + ML", "stiff_drape", 60, ["-hc_nx", 32, "-hc_ny", 32], STIFF_ML),
+    ("stiff drape N = 64, CG + ML", "stiff_drape", 60, ["-hc_nx", 64, "-hc_ny", 64], STIFF_ML),
+    ("paper's drape 25x9, policy (SOR)", "drape_25x9", 2000, [], []),
+    ("paper's drape 32x32, policy (SOR)", "drape_32x32", 2000, [], []),
+    ("flag, policy (SOR)", "flag", 2000, [], []),
 ]
 
 
@@ -45,25 +49,31 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="the first case, 6 steps, two tolerances: checks the script runs")
     args = p.parse_args()
-    cases = [(CASES[0][0], CASES[0][1], 6, CASES[0][3])] if args.quick else CASES
+    cases = [(CASES[0][0], CASES[0][1], 6, CASES[0][3], CASES[0][4])] if args.quick else CASES
     rtols = RTOLS[:2] if args.quick else RTOLS
     rows, worst = [], {r: 0.0 for r in rtols}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        for name, scene, steps, options in cases:
-            exact, size, _, _ = run(work, scene, steps, EXACT)
+        for name, scene, steps, own, solver in cases:
+            exact, size, _, _ = run(work, scene, steps, own + EXACT)
+            floor = np.abs(run(work, scene, steps, own + FLOOR)[0] - exact).max() / size
+            chaotic = floor > 0.001
+            rows.append((name, "exact, by MUMPS", f"{100 * floor:.3g}%", "1", ""))
+            print(" | ".join(rows[-1]), flush=True)
             for rtol in rtols:
-                x, _, its, rate = run(work, scene, steps, options + ["-ksp_rtol", rtol, "-hc_stiff_ksp_rtol", rtol])
+                x, _, its, rate = run(work, scene, steps, own + solver + ["-ksp_rtol", rtol, "-hc_stiff_ksp_rtol", rtol])
                 share = np.abs(x - exact).max() / size
-                worst[rtol] = max(worst[rtol], share)
+                if not chaotic:
+                    worst[rtol] = max(worst[rtol], share)
                 rows.append((name, f"{rtol:g}", f"{100 * share:.3g}%", f"{its:.1f}", f"{rate:.3g}"))
                 print(" | ".join(rows[-1]), flush=True)
     within = [r for r in rtols if worst[r] <= 0.01]
     loosest = max(within) if within else None
     table = ("| case | -ksp_rtol | distance from the exact solve / cloth size, after 2 s | KSP its / step | steps / s |\n|---|---|---|---|---|\n"
              + "".join("| " + " | ".join(row) + " |\n" for row in rows))
-    verdict = (f"The loosest tolerance within 1% of the cloth's size in every case: **{loosest:g}** "
-               f"(its worst case {100 * worst[loosest]:.3g}%)." if loosest else "No tolerance stays within 1% in every case.")
+    verdict = (f"The loosest tolerance within 1% of the cloth's size in every case whose two exact trajectories agree within 0.1% "
+               f"(the others are chaotic: round-off alone moves them): **{loosest:g}** (its worst case {100 * worst[loosest]:.3g}%)."
+               if loosest else "No tolerance stays within 1% in every case.")
     print(verdict)
     if not args.quick:
         (REPO / "docs" / "tolerance.md").write_text(
@@ -73,7 +83,9 @@ def main():
             "Cholesky, CHOLMOD, same h and split): the largest difference of a coordinate at the end, as a share of the\n"
             "cloth's size (the largest extent of its rest shape). One rank. The stiff drape is solved by the policy's\n"
             "iterative stiff solver (CG + ML), which it uses above `-hc_solver_direct_max` rows; at these sizes the policy\n"
-            "factors, and no tolerance applies. The paper's scenes run under the policy, which keeps SOR there.\n\n"
+            "factors, and no tolerance applies. The paper's scenes run under the policy, which keeps SOR there. Each case's\n"
+            "first row is the exact step by another factorisation (MUMPS against CHOLMOD): the distance round-off alone\n"
+            "makes; a case where it exceeds 0.1% is chaotic and left out of the verdict.\n\n"
             + table + "\n" + verdict + "\n")
         print("Wrote docs/tolerance.md")
 

@@ -95,10 +95,11 @@ CHOICES = {
 @pytest.mark.parametrize("ranks", [1, 2])
 @pytest.mark.parametrize("choice", CHOICES)
 def test_every_choice_reaches_the_exact_trajectory(tmp_path, choice, ranks):
-    """Each choice, at rtol 1e-6, ends within 1e-4 m (1e-4 of the cloth's size) of the exactly
-    solved run (MUMPS Cholesky, 1 rank) after 15 steps of the stiff drape"""
+    """Each choice, at rtol 1e-6 (-ksp_rtol: the stiff KSP's too), ends within 1e-4 m (1e-4 of the
+    cloth's size) of the exactly solved run (MUMPS Cholesky, 1 rank) after 15 steps of the stiff
+    drape"""
     _, exact, _ = run(tmp_path, STIFF + DIRECT, name="direct.h5")
-    stats, x, _ = run(tmp_path, STIFF + CHOICES[choice], ranks=ranks)
+    stats, x, _ = run(tmp_path, STIFF + CHOICES[choice] + ["-ksp_rtol", 1e-6], ranks=ranks)
     assert np.abs(x - exact).max() < 1e-4
     assert (stats["ksp_residual"] < 1e-5).all()
 
@@ -118,3 +119,31 @@ def test_flags_win(tmp_path):
     assert (stats["solver"] == KSP).all() and "solver: ksp" in out
     stats, _, _ = run(tmp_path, STIFF + ["-hc_steps", 3, "-ksp_type", "cg", "-pc_type", "jacobi", "-hc_solver", "auto"], name="auto.h5")
     assert (stats["solver"] == PREDICTED).all()
+
+
+def test_a_resumed_run_remembers_what_stagnated(tmp_path):
+    """The checkpoint keeps what the policy remembers (the stiffness at which the step's own KSP
+    stagnated): resumed at step 10, the run chooses as the uninterrupted one did, step by step, and
+    ends bit-identical to it"""
+    from test_restart import assert_same_run
+
+    scene = SOFT + ["-hc_ks", 2000, "-pc_sor_omega", 0.02, "-hc_output_every", 5]
+    runs.run(scene + ["-hc_steps", 20, "-hc_output", "full.h5"], 1, cwd=tmp_path, timeout=TIMEOUT, check=True)
+    runs.run(scene + ["-hc_steps", 10, "-hc_output", "part.h5", "-hc_checkpoint", "ck.h5"], 1, cwd=tmp_path, timeout=TIMEOUT, check=True)
+    with h5py.File(tmp_path / "ck.h5") as f:
+        assert f.attrs["solver_stagnated_at"] > 0
+    runs.run(scene + ["-hc_steps", 20, "-hc_output", "part.h5", "-hc_restart", "ck.h5"], 1, cwd=tmp_path, timeout=TIMEOUT, check=True)
+    with h5py.File(tmp_path / "part.h5") as f:
+        assert (f["stats"]["solver"][10:] == REMEMBERED).all()
+    assert_same_run(tmp_path / "part.h5", tmp_path / "full.h5")
+
+
+def test_the_iterative_stiff_solver_stops_at_its_own_tolerance(tmp_path):
+    """CG + ML, the stiff KSP above -hc_solver_direct_max, stops at rtol 1e-4 (docs/tolerance.md:
+    within 0.62% of the cloth's size of the exact trajectory over 2 s), unless -ksp_rtol is given"""
+    ml = STIFF + ["-hc_steps", 2, "-hc_solver_direct_max", 0, "-ksp_view"]
+    stats, _, out = run(tmp_path, ml)
+    assert "type: ml" in out and "relative=0.0001," in out, out[-3000:]
+    assert (stats["solver"] == PREDICTED).all() and (stats["ksp_residual"] < 1e-4).all() and (stats["ksp_residual"] > 1e-7).any()
+    stats, _, out = run(tmp_path, ml + ["-ksp_rtol", 1e-7], name="tight.h5")
+    assert "relative=1e-07," in out and (stats["ksp_residual"] < 1e-7).all()

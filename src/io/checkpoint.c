@@ -7,6 +7,7 @@
 #include "io.h"
 #include "h5io.h"
 #include "split/split.h"
+#include "system/system.h"
 #include "integrators/integrators.h"
 #include "parallel/parallel.h"
 #include <fcntl.h>
@@ -22,7 +23,7 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   hid_t       fapl, fcpl, file;
   PetscMPIInt rank, size;
   int         ranks, failed = 0;
-  double      t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale;
+  double      t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale, stagnated = cloth->system->stagnated_at;
 
   PetscFunctionBegin;
   PetscCall(ClothPathsCheck(cloth)); /* with -hc_output none, this is the first file the run creates */
@@ -46,6 +47,8 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "springs_shear", H5T_NATIVE_PETSCINT, &cloth->layout.counts[CLOTH_SHEAR]));
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "springs_bending", H5T_NATIVE_PETSCINT, &cloth->layout.counts[CLOTH_BENDING]));
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
+  /* what the solver policy remembers: a resumed run chooses as the uninterrupted one */
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "solver_stagnated_at", H5T_NATIVE_DOUBLE, &stagnated));
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "ranks", H5T_NATIVE_INT, &ranks));
   PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "integrator", ((PetscObject)cloth)->type_name));
   PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "settings", cloth->run.settings));
@@ -127,6 +130,12 @@ static PetscErrorCode RestartReadFile(Cloth cloth, hid_t file)
              cloth->steps);
   PetscCall(CheckSettings(cloth, file));
   PetscCall(ClothH5ReadAttribute(cloth, path, file, "energy_scale", H5T_NATIVE_DOUBLE, &scale));
+  if (H5Aexists(file, "solver_stagnated_at") > 0) {
+    double stagnated;
+
+    PetscCall(ClothH5ReadAttribute(cloth, path, file, "solver_stagnated_at", H5T_NATIVE_DOUBLE, &stagnated));
+    cloth->system->stagnated_at = stagnated;
+  }
   PetscCall(ClothH5ReadNatural(cloth, path, file, "position", cloth->X));
   PetscCall(ClothH5ReadNatural(cloth, path, file, "velocity", cloth->V));
   {

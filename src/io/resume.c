@@ -8,9 +8,30 @@
 #include "io.h"
 
 static const char *const may_change[] = {
-  "hc_steps",          "hc_restart",       "hc_checkpoint", "hc_checkpoint_every", "hc_output",        "hc_monitor",         "hc_progress",
-  "hc_view",           "hc_test_jacobian", "hc_ksp_fail",   "hc_ksp_fallback",     "hc_initial_guess", "hc_subregion_solve", "hc_system_all_rows",
-  "hc_system_pattern", "hc_newton_rtol",   "hc_partition",  "hc_ghost_forces",     "hc_aij_fill",
+  "hc_steps",
+  "hc_restart",
+  "hc_checkpoint",
+  "hc_checkpoint_every",
+  "hc_output",
+  "hc_monitor",
+  "hc_progress",
+  "hc_view",
+  "hc_test_jacobian",
+  "hc_ksp_fail",
+  "hc_ksp_fallback",
+  "hc_initial_guess",
+  "hc_subregion_solve",
+  "hc_system_all_rows",
+  "hc_system_pattern",
+  "hc_newton_rtol",
+  "hc_partition",
+  "hc_ghost_forces",
+  "hc_aij_fill",
+  /* which KSP solves (the policy, issue 14): like the -ksp_ and -pc_ flags, the solve, not the physics */
+  "hc_solver",
+  "hc_solver_its",
+  "hc_solver_direct_max",
+  "hc_solver_rigid_body",
 };
 
 /* not a change worth recording: where the run reads its state and writes the next one */

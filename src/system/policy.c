@@ -35,7 +35,8 @@ const char *const ClothSolverKinds[] = {"auto", "ksp", "stiff"};
    slower) */
 #define DIRECT_MAX_DEFAULT 12288
 #define SOLVER_ITS_DEFAULT 200
-#define STAGNATION_START   5 /* iterations before the measured rate is believed */
+#define STAGNATION_START   5    /* iterations before the measured rate is believed */
+#define STIFF_RTOL         1e-4 /* the iterative stiff KSP's default tolerance (docs/tolerance.md) */
 
 PetscErrorCode ClothSolverSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
@@ -122,7 +123,7 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   PetscMPIInt size;
   PetscReal   rtol, abstol;
   PC          pc;
-  PetscBool   preonly;
+  PetscBool   preonly, rtol_given;
 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
@@ -130,7 +131,7 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   PetscCall(KSPSetOptionsPrefix(s->ksp_stiff, "hc_stiff_"));
   PetscCall(KSPGetPC(s->ksp_stiff, &pc));
   PetscCall(KSPGetTolerances(s->ksp, &rtol, &abstol, NULL, NULL));
-  PetscCall(KSPSetTolerances(s->ksp_stiff, rtol, abstol, PETSC_DEFAULT, 10000));
+  PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_rtol", &rtol_given));
   if (3 * cloth->split->npattern_global <= s->direct_max) {
     PetscCall(KSPSetType(s->ksp_stiff, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
@@ -138,6 +139,9 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   } else {
     PetscCall(KSPSetType(s->ksp_stiff, KSPCG));
     PetscCall(KSPSetNormType(s->ksp_stiff, KSP_NORM_UNPRECONDITIONED));
+    /* docs/tolerance.md: on the stiff drape, CG + ML at rtol 1e-4 ends 2 s within 0.62% of the
+       cloth's size of the exact trajectory, in half the iterations of 1e-6; a -ksp_rtol given holds */
+    PetscCall(KSPSetTolerances(s->ksp_stiff, rtol_given ? rtol : STIFF_RTOL, abstol, PETSC_DEFAULT, 10000));
 #if defined(PETSC_HAVE_ML)
     PetscCall(PCSetType(pc, PCML));
 #else
