@@ -138,12 +138,50 @@ def test_a_resumed_run_remembers_what_stagnated(tmp_path):
     assert_same_run(tmp_path / "part.h5", tmp_path / "full.h5")
 
 
-def test_the_iterative_stiff_solver_stops_at_its_own_tolerance(tmp_path):
-    """CG + ML, the stiff KSP above -hc_solver_direct_max, stops at rtol 1e-4 (docs/tolerance.md:
-    within 0.62% of the cloth's size of the exact trajectory over 2 s), unless -ksp_rtol is given"""
+def test_the_iterative_stiff_solver_takes_the_steps_tolerance(tmp_path):
+    """CG + ML, the stiff KSP above -hc_solver_direct_max, stops at the step's own rtol (1e-6, or
+    -ksp_rtol): docs/tolerance.md found no looser default that keeps every size within 1%"""
     ml = STIFF + ["-hc_steps", 2, "-hc_solver_direct_max", 0, "-ksp_view"]
     stats, _, out = run(tmp_path, ml)
-    assert "type: ml" in out and "relative=0.0001," in out, out[-3000:]
-    assert (stats["solver"] == PREDICTED).all() and (stats["ksp_residual"] < 1e-4).all() and (stats["ksp_residual"] > 1e-7).any()
-    stats, _, out = run(tmp_path, ml + ["-ksp_rtol", 1e-7], name="tight.h5")
-    assert "relative=1e-07," in out and (stats["ksp_residual"] < 1e-7).all()
+    assert "type: ml" in out and "relative=1e-06," in out, out[-3000:]
+    assert (stats["solver"] == PREDICTED).all() and (stats["ksp_residual"] < 1e-6).all()
+    stats, _, out = run(tmp_path, ml + ["-ksp_rtol", 1e-9], name="tight.h5")
+    assert "relative=1e-09," in out and (stats["ksp_residual"] < 1e-9).all()
+
+
+def petsc_binary_matrices(path):
+    """Every AIJ matrix in a PETSc binary file (-ksp_view_mat binary:FILE), as (rows, cols, values)"""
+    data, at, out = path.read_bytes(), 0, []
+    while at < len(data):
+        classid, m, n, nnz = np.frombuffer(data, ">i4", 4, at)
+        assert classid == 1211216
+        at += 16
+        lengths = np.frombuffer(data, ">i4", m, at)
+        at += 4 * m
+        cols = np.frombuffer(data, ">i4", nnz, at)
+        at += 4 * nnz
+        vals = np.frombuffer(data, ">f8", nnz, at)
+        at += 8 * nnz
+        out.append((np.repeat(np.arange(m), lengths), cols, vals))
+    return out
+
+
+@pytest.mark.parametrize("scene", ["flag", "sphere_drape", "tablecloth", "drape_25x9"])
+def test_every_effects_matrix_is_symmetric(tmp_path, scene):
+    """The stiff KSP factors by Cholesky and iterates by CG, which need a symmetric matrix: the
+    implicit wind (flag), the colliders' contacts in the solve (sphere, box) and drag add blocks of
+    their own; every matrix of the first steps equals its transpose to round-off"""
+    steps, dt = {"flag": (5, 1e-3), "drape_25x9": (5, 0.01)}.get(scene, (40, 0.01))
+    stats, _, _ = run(tmp_path, ["-options_file_yaml", REPO / "meshes" / f"{scene}.yaml", "-hc_steps", steps, "-hc_dt", dt,
+                                 "-hc_solver", "ksp", "-ksp_view_mat", "binary:A.bin"])
+    if scene in ("sphere_drape", "tablecloth"):
+        assert stats["contacts"][-1] > 0  # the last matrices are filtered by contacts
+    # the file holds the solves since the matrix was last made (a new one resets the viewer)
+    matrices = petsc_binary_matrices(tmp_path / "A.bin")
+    assert matrices
+    for rows, cols, vals in matrices:
+        n = int(max(rows.max(), cols.max())) + 1
+        key, tkey = rows.astype(np.int64) * n + cols, cols.astype(np.int64) * n + rows
+        order, torder = np.argsort(key), np.argsort(tkey)
+        assert np.array_equal(key[order], tkey[torder])  # the pattern is symmetric
+        assert np.abs(vals[order] - vals[torder]).max() <= 1e-12 * np.abs(vals).max()

@@ -102,7 +102,7 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   /* the explicit springs' blocks are zeros the pattern keeps: MAT_IGNORE_ZERO_ENTRIES stays off (its default; BAIJ refuses the option) */
   /* every block is symmetric, so column-oriented input lets each block be 9 contiguous values */
   PetscCall(MatSetOption(cloth->system->A, MAT_ROW_ORIENTED, PETSC_FALSE));
-  PetscCall(MatSetOption(cloth->system->A, MAT_SYMMETRIC, PETSC_TRUE));
+  PetscCall(MatSetOption(cloth->system->A, MAT_SYMMETRIC, PETSC_TRUE)); /* every block is (tests/test_solver_policy.py) */
   PetscCall(MatCreateVecs(cloth->system->A, &cloth->system->dv, &cloth->system->b));
   PetscCall(ClothSystemComposeRowKeys(cloth)); /* -pc_type hcmcsor colours the rows by them (mcsor.c) */
   PetscCall(VecDuplicate(cloth->system->b, &cloth->system->r));

@@ -18,7 +18,9 @@
 
    The stiff KSP: a sparse Cholesky solve (CHOLMOD on one rank, MUMPS across ranks) for systems of
    at most -hc_solver_direct_max rows, CG with algebraic multigrid (ML, or GAMG in a PETSc without
-   ML) given the rigid-body near-null space of the current positions above that. Its flags win:
+   ML) given the rigid-body near-null space of the current positions above that. Both need a
+   symmetric matrix: every block of it is (springs, contacts' filter, and the effects' own blocks,
+   checked in tests/test_solver_policy.py). Its flags win:
    -hc_stiff_ksp_type, -hc_stiff_pc_type, ...
 
    ksp solves every step with the step's own KSP (the solve before the policy); stiff with the
@@ -35,8 +37,7 @@ const char *const ClothSolverKinds[] = {"auto", "ksp", "stiff"};
    slower) */
 #define DIRECT_MAX_DEFAULT 12288
 #define SOLVER_ITS_DEFAULT 200
-#define STAGNATION_START   5    /* iterations before the measured rate is believed */
-#define STIFF_RTOL         1e-4 /* the iterative stiff KSP's default tolerance (docs/tolerance.md) */
+#define STAGNATION_START   5 /* iterations before the measured rate is believed */
 
 PetscErrorCode ClothSolverSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
@@ -123,7 +124,7 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   PetscMPIInt size;
   PetscReal   rtol, abstol;
   PC          pc;
-  PetscBool   preonly, rtol_given;
+  PetscBool   preonly;
 
   PetscFunctionBegin;
   PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
@@ -131,7 +132,6 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   PetscCall(KSPSetOptionsPrefix(s->ksp_stiff, "hc_stiff_"));
   PetscCall(KSPGetPC(s->ksp_stiff, &pc));
   PetscCall(KSPGetTolerances(s->ksp, &rtol, &abstol, NULL, NULL));
-  PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_rtol", &rtol_given));
   if (3 * cloth->split->npattern_global <= s->direct_max) {
     PetscCall(KSPSetType(s->ksp_stiff, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
@@ -139,9 +139,9 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   } else {
     PetscCall(KSPSetType(s->ksp_stiff, KSPCG));
     PetscCall(KSPSetNormType(s->ksp_stiff, KSP_NORM_UNPRECONDITIONED));
-    /* docs/tolerance.md: on the stiff drape, CG + ML at rtol 1e-4 ends 2 s within 0.62% of the
-       cloth's size of the exact trajectory, in half the iterations of 1e-6; a -ksp_rtol given holds */
-    PetscCall(KSPSetTolerances(s->ksp_stiff, rtol_given ? rtol : STIFF_RTOL, abstol, PETSC_DEFAULT, 10000));
+    /* the step's own tolerance: docs/tolerance.md found no looser one that keeps the stiff drape
+       within 1% of the exact trajectory at every size (rtol 1e-4: 0.56% at N = 64, 4% at N = 128) */
+    PetscCall(KSPSetTolerances(s->ksp_stiff, rtol, abstol, PETSC_DEFAULT, 10000));
 #if defined(PETSC_HAVE_ML)
     PetscCall(PCSetType(pc, PCML));
 #else
