@@ -40,17 +40,17 @@ struct _ClothSystem {
      implicit springs), and the pattern's (pslot = slot + 4 ns, one allocation) */
   PetscInt       *slot, *pslot;
   PetscScalar    *blk_val;
-  PetscInt        npreallocs;                /* matrices made and preallocated in this run (log event ClothPrealloc) */
-  PetscInt       *aij_pos;                   /* where each block value lives in the AIJ arrays (aijfill.c) */
-  PetscBool       aij_mapped;                /* aij_pos is valid for the current matrix */
+  PetscInt        npreallocs; /* matrices made and preallocated in this run (log event ClothPrealloc) */
+  PetscInt       *aij_pos;    /* where each block value lives in the AIJ arrays (aijfill.c) */
+  PetscBool       aij_mapped; /* aij_pos is valid for the current matrix */
   /* -hc_solver (policy.c): the choice's options, the stiff KSP, and what the policy remembers */
   ClothSolverKind solver;
   PetscInt        solver_its, direct_max; /* -hc_solver_its, -hc_solver_direct_max */
   PetscBool       rigid_body;             /* -hc_solver_rigid_body */
   KSP             ksp_stiff;
-  ClothWatch     *watch;           /* the step's own KSP's stagnation test (NULL: none) */
-  PetscReal       stiffness;       /* S of this step */
-  PetscReal       stagnated_at;    /* the smallest S at which it stagnated (0: never) */
+  ClothWatch     *watch;        /* the step's own KSP's stagnation test (NULL: none) */
+  PetscReal       stiffness;    /* S of this step */
+  PetscReal       stagnated_at; /* the smallest S at which it stagnated (0: never) */
   /* -hc_subregion_solve local: the subregions inside a rank, and those across ranks */
   KSP             ksp_local, ksp_cross;
   Mat             A_local, A_cross;
