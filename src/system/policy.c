@@ -32,10 +32,11 @@
 
 const char *const ClothSolverKinds[] = {"auto", "ksp", "stiff"};
 
-/* the rows under which the stiff KSP factors the system: measured in docs/solver.md (at N = 64,
-   12288 rows, Cholesky and CG + ML take about as long a step; at N = 128 Cholesky is 3 times
-   slower) */
-#define DIRECT_MAX_DEFAULT 12288
+/* the rows up to which the stiff KSP factors the system: the stiff drape at N = 128 (49152 rows),
+   where CG + ML at rtol 1e-6 already ends 0.65% of the cloth's size from the exact trajectory
+   after 2/3 s (docs/tolerance.md) and takes about as long a step as MUMPS on 2 ranks (0.71
+   against 0.59 steps/s, docs/solver.md); at N = 256 the factorisation is 9 times slower */
+#define DIRECT_MAX_DEFAULT 49152
 #define SOLVER_ITS_DEFAULT 200
 #define STAGNATION_START   5 /* iterations before the measured rate is believed */
 
