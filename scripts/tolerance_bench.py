@@ -16,7 +16,7 @@ from hycloth import runs
 
 REPO = Path(__file__).resolve().parents[1]
 RTOLS = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-8]
-# the policy's exact step: a factorisation (Cholesky, or LU where wind makes the matrix unsymmetric)
+# the policy's exact step: a Cholesky factorisation
 EXACT = ["-hc_solver", "stiff", "-hc_solver_direct_max", 10 ** 9]
 # the same exact step by another factorisation (PETSc's own): how far two exact trajectories of the
 # scene drift apart from round-off alone (a chaotic scene magnifies any difference)
@@ -88,7 +88,7 @@ def main():
             "# What the KSP tolerance costs in accuracy\n\n"
             "Made by `scripts/tolerance_bench` (a benchmark, not a test). Each case runs 2 s of simulated time (N = 128: 2/3 s) at each\n"
             "`-ksp_rtol` (the stiff KSP's too) and is compared with the same run solved exactly at every step (a sparse\n"
-            "factorisation, same h and split: Cholesky by CHOLMOD, or LU by MUMPS where wind makes the matrix unsymmetric): the largest difference of a coordinate at the end, as a share of the\n"
+            "factorisation, same h and split: Cholesky by CHOLMOD): the largest difference of a coordinate at the end, as a share of the\n"
             "cloth's size (the largest extent of its rest shape). One rank. The stiff drape is solved by the policy's\n"
             "iterative stiff solver (CG + ML), which it uses above `-hc_solver_direct_max` rows; at these sizes the policy\n"
             "factors, and no tolerance applies. The paper's scenes run under the policy, which keeps SOR there. Each case's\n"
