@@ -57,23 +57,23 @@ def run(work, n, h, steps, ranks, options):
     length = np.linalg.norm(x[structural[:, 0]] - x[structural[:, 1]], axis=1)
     rest_length = np.linalg.norm(rest[structural[:, 0]] - rest[structural[:, 1]], axis=1)
     wall = stats["wall_seconds"][1:].mean()
-    codes, counts = np.unique(stats["solver"], return_counts=True)
-    choice = ", ".join(f"{CHOICES[c]} {k}" for c, k in zip(codes, counts))
     return {"rate": h / wall, "steps_per_s": 1 / wall, "its": stats["ksp_iterations"].mean(), "fallbacks": int(stats["ksp_fallbacks"].sum()),
-            "strain": (length / rest_length).max(), "x": x, "choice": choice}
+            "strain": (length / rest_length).max(), "x": x, "choice": choices(stats)}
 
 
 def paper_scene(work, name, steps, options):
     """steps per second of a paper's scene at its own step"""
     out = work / "paper.h5"
-    out.unlink(missing_ok=True)
-    args = ["-options_file_yaml", REPO / "meshes" / f"{name}.yaml", "-hc_steps", steps, "-hc_output", out, "-hc_output_every", steps,
-            "-hc_progress", "false"] + options
-    runs.run(args, 1, timeout=None, check=True)
+    runs.run_scene(name, steps, out, options)
     with h5py.File(out) as f:
         stats = f["stats"][:]
+    return 1 / stats["wall_seconds"][1:].mean(), stats["ksp_iterations"].mean(), choices(stats)
+
+
+def choices(stats):
+    """the steps of a run counted by the KSP that solved them (the stats column solver)"""
     codes, counts = np.unique(stats["solver"], return_counts=True)
-    return 1 / stats["wall_seconds"][1:].mean(), stats["ksp_iterations"].mean(), ", ".join(f"{CHOICES[c]} {k}" for c, k in zip(codes, counts))
+    return ", ".join(f"{CHOICES[c]} {k}" for c, k in zip(codes, counts))
 
 
 def main():

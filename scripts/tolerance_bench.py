@@ -35,10 +35,7 @@ CASES = [
 
 def run(work, scene, steps, options):
     out = work / "run.h5"
-    out.unlink(missing_ok=True)
-    args = ["-options_file_yaml", REPO / "meshes" / f"{scene}.yaml", "-hc_steps", steps, "-hc_output", out, "-hc_output_every", steps,
-            "-hc_progress", "false"] + options
-    runs.run(args, 1, timeout=None, check=True)
+    runs.run_scene(scene, steps, out, options)
     with h5py.File(out) as f:
         stats = f["stats"][:]
         x = np.array(f["steps"][f"{steps:06d}"]["position"])

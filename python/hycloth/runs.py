@@ -401,3 +401,12 @@ def option_defaults(args=(), exe=None):
     {"hc_dt": "0.001", "hc_integrator": "hybrid", "hc_monitor": "FALSE", ...}; None for an array
     option, whose default -help does not show (HelpOption)."""
     return {name: option.default for name, option in help_options(args, exe).items()}
+
+
+def run_scene(scene, steps, output, options=(), ranks=1, timeout=None):
+    """Runs meshes/<scene>.yaml for `steps` steps into `output`, which gets the last step's frame
+    and every step's /stats; no progress line; raises RunError on failure. The benchmarks' run."""
+    args = ["-options_file_yaml", REPO / "meshes" / f"{scene}.yaml", "-hc_steps", steps, "-hc_output_every", steps,
+            "-hc_progress", "false", *options]
+    Path(output).unlink(missing_ok=True)
+    return run(args, ranks, timeout=timeout, check=True, output=output)
