@@ -132,7 +132,6 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &s->ksp_stiff));
   PetscCall(KSPSetOptionsPrefix(s->ksp_stiff, "hc_stiff_"));
   PetscCall(KSPGetPC(s->ksp_stiff, &pc));
-  PetscCall(KSPGetTolerances(s->ksp, &rtol, &abstol, NULL, NULL));
   if (3 * cloth->split->npattern_global <= s->direct_max) {
     PetscCall(KSPSetType(s->ksp_stiff, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
@@ -142,6 +141,7 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
     PetscCall(KSPSetNormType(s->ksp_stiff, KSP_NORM_UNPRECONDITIONED));
     /* the step's own tolerance: docs/tolerance.md found no looser one that keeps the stiff drape
        within 1% of the exact trajectory at every size (rtol 1e-4: 0.56% at N = 64, 4% at N = 128) */
+    PetscCall(KSPGetTolerances(s->ksp, &rtol, &abstol, NULL, NULL));
     PetscCall(KSPSetTolerances(s->ksp_stiff, rtol, abstol, PETSC_DEFAULT, 10000));
 #if defined(PETSC_HAVE_ML)
     PetscCall(PCSetType(pc, PCML));
@@ -261,26 +261,17 @@ static PetscErrorCode SetRigidBodyModes(Cloth cloth, Vec X)
 }
 
 /* A user tuning the solver gives -ksp_view and the like, not -hc_stiff_ksp_view: they show the
-   stiff KSP's solve as well as the step's own (whose viewers PETSc calls inside KSPSolve) */
+   stiff KSP's solve as well as the step's own (whose viewers PETSc calls inside KSPSolve);
+   -ksp_view_final_residual prints the true residual solve.c computes after every solve */
 static PetscErrorCode ViewLikeTheStepsOwn(Cloth cloth)
 {
-  ClothSystem s    = cloth->system;
-  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
-  PetscBool   reason, residual;
+  ClothSystem s = cloth->system;
+  PetscBool   reason;
 
   PetscFunctionBegin;
   PetscCall(PetscObjectViewFromOptions((PetscObject)s->ksp_stiff, (PetscObject)s->ksp, "-ksp_view"));
   PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_converged_reason", &reason));
-  if (reason) PetscCall(KSPConvergedReasonView(s->ksp_stiff, PETSC_VIEWER_STDOUT_(comm)));
-  PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_view_final_residual", &residual));
-  if (residual) {
-    PetscReal rnorm;
-
-    PetscCall(MatMult(s->A, s->dv, s->r));
-    PetscCall(VecAYPX(s->r, -1.0, s->b));
-    PetscCall(VecNorm(s->r, NORM_2, &rnorm));
-    PetscCall(PetscPrintf(comm, "KSP final norm of residual %g (the stiff KSP, -hc_stiff_)\n", (double)rnorm));
-  }
+  if (reason) PetscCall(KSPConvergedReasonView(s->ksp_stiff, PETSC_VIEWER_STDOUT_(PetscObjectComm((PetscObject)cloth))));
   PetscFunctionReturn(0);
 }
 

@@ -109,6 +109,12 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
   if (report->reason < 0 && cloth->system->fallback) PetscCall(SolveFallback(cloth, report));
   /* the true residual, whatever norm the KSP used (none, for fixed SOR sweeps) */
   PetscCall(ResidualNorm(cloth, &rnorm));
+  if (report->solver != CLOTH_CHOICE_KSP) {
+    PetscBool view; /* PETSc's own viewer shows the step's own KSP only */
+
+    PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_view_final_residual", &view));
+    if (view) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "KSP final norm of residual %g (the stiff KSP, -hc_stiff_)\n", (double)rnorm));
+  }
   PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
   report->residual = bnorm > 0 ? rnorm / bnorm : rnorm;
   if (report->reason < 0) {
