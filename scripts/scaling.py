@@ -4,9 +4,12 @@ A benchmark, not a test. Every run is the hanging cloth with a fixed spacing of 
 particle's mass, and the criterion's verdicts, do not change with the size), -hc_dt 2e-4, a few
 steps. The time per step is the median of the steps after the first (the first one builds the
 matrix); the split by event comes from -log_view (the python format) of the stage "Cloth steps",
-which leaves the first step out, the slowest rank's time.
+which leaves the first step out, the slowest rank's time. Each configuration runs --repeats
+times: the table gives the median run (by time per step) and the spread of the times. Set-up is
+the ClothSetUp event, memory the largest rank's peak resident size (-memory_view).
 Writes docs/scaling.csv, docs/scaling.png and docs/scaling.md.
 """
+import re
 import argparse
 import csv
 import statistics
@@ -21,27 +24,45 @@ REPO = Path(__file__).resolve().parent.parent
 DOCS = REPO / "docs"
 EVENTS = ["ClothForces", "ClothCriterion", "ClothSubregions", "ClothAssembly", "ClothSolve", "ClothGhostExch", "ClothOutput"]
 METHODS = {"implicit+CG": ["-hc_integrator", "implicit"], "hybrid+SOR": ["-hc_integrator", "hybrid"]}
+MEMORY = re.compile(r"^Maximum \(over computational time\) process memory:\s+total \S+ max (\S+) min (\S+)", re.M)
+# the partition's weighing, for the balance study (docs/distributed.md)
+BALANCE = {"by particles": ["-hc_partition_weights", "none"], "weighed (default)": [],
+           "weighed, -hc_rebalance 2": ["-hc_rebalance", "2", "-hc_rebalance_threshold", "1.05"]}
 
 
-def run(n, ranks, method, steps, work):
+def run_once(n, ranks, method, steps, work, extra=()):
     tag = f"{method}-{n}-{ranks}".replace("+", "_")
     out, log = work / f"{tag}.h5", work / f"{tag}.py"
     spacing = 0.01
     args = ["-hc_nx", n, "-hc_ny", n, "-hc_width", spacing * (n - 1), "-hc_height", spacing * (n - 1), "-hc_dt", "2e-4",
-            "-hc_steps", steps, "-hc_output_every", steps, "-hc_ksp_fail", "warn"] + METHODS[method]
+            "-hc_steps", steps, "-hc_output_every", steps, "-hc_ksp_fail", "warn", "-memory_view"] + METHODS[method] + list(extra)
     result = runs.run(args, ranks, cwd=work, output=out, log_view=log, timeout=None, check=True)
+    most, least = map(float, MEMORY.search(result.stdout).groups())
     with h5py.File(out, "r") as f:
         s = f["stats"][:]
         row = {"particles": n * n, "grid": n, "ranks": ranks, "method": method, "steps": steps,
                "edge_cut": int(f.attrs["edge_cut"]), "load_imbalance": float(f.attrs["load_imbalance"]),
                "implicit_fraction": float(s["implicit_particles"].mean() / (n * n)),
+               "rows_balance": float((s["implicit_rows_max"] / s["implicit_rows_min"].clip(1)).mean()),
                "ksp_iterations": float(s["ksp_iterations"][1:].mean()),
-               "seconds_per_step": statistics.median(s["wall_seconds"][1:])}
+               "seconds_per_step": statistics.median(s["wall_seconds"][1:]),
+               "rebalance_seconds": float(s["rebalance_seconds"].sum()),
+               "setup_seconds": result.log_view.time("ClothSetUp", "Main Stage"),
+               "memory_mb": most / 2**20, "memory_min_mb": least / 2**20}
     for e in EVENTS + ["ClothStep"]:  # the stage "Cloth steps": every step but the first; the slowest rank
         row[e] = result.log_view.time(e, "Cloth steps") / (steps - 1)
     out.unlink()
-    print(f"{method:12} {n:5}^2 on {ranks} rank(s): {row['seconds_per_step']:.4f} s/step, "
-          f"implicit {100 * row['implicit_fraction']:.1f}%, KSP {row['ksp_iterations']:.1f}", flush=True)
+    return row
+
+
+def run(n, ranks, method, steps, work, repeats, extra=()):
+    """The median of `repeats` runs by time per step, with the spread of the times over the median"""
+    rows = sorted((run_once(n, ranks, method, steps, work, extra) for _ in range(repeats)), key=lambda r: r["seconds_per_step"])
+    row = dict(rows[len(rows) // 2], repeats=repeats)
+    row["spread"] = (rows[-1]["seconds_per_step"] - rows[0]["seconds_per_step"]) / row["seconds_per_step"]
+    print(f"{method:12} {n:5}^2 on {ranks} rank(s) {' '.join(extra)}: {row['seconds_per_step']:.4f} s/step (spread {100 * row['spread']:.0f}%), "
+          f"set-up {row['setup_seconds']:.2f} s, {row['memory_mb']:.0f} MB, implicit {100 * row['implicit_fraction']:.1f}%, "
+          f"KSP {row['ksp_iterations']:.1f}", flush=True)
     return row
 
 
@@ -51,6 +72,8 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    first = min(r["grid"] for r in rows if r["study"] == "strong")  # the smallest strong-scaling cloth
+    rows = [r for r in rows if r["study"] == "weak" or (r["study"] == "strong" and r["grid"] == first)]
     for kind, ax in zip(("strong", "weak"), axes[:2]):
         for method in METHODS:
             sel = sorted((r for r in rows if r["study"] == kind and r["method"] == method), key=lambda r: r["ranks"])
@@ -78,12 +101,13 @@ def plot(rows, path):
 
 
 def write_markdown(rows, path, args):
-    def table(kind):
-        lines = ["| method | grid | particles | ranks | s/step | efficiency | implicit | KSP its | edge cut | imbalance | "
-                 + " | ".join(e.replace("Cloth", "") for e in EVENTS) + " |",
-                 "|---" * (10 + len(EVENTS)) + "|"]
+    def table(kind, grid=None):
+        lines = ["| method | grid | particles | ranks | s/step | spread | efficiency | set-up s | peak MB per rank (max) | memory / 1 rank | "
+                 "implicit | rows max/min | KSP its | edge cut | imbalance | " + " | ".join(e.replace("Cloth", "") for e in EVENTS) + " |",
+                 "|---" * (15 + len(EVENTS)) + "|"]
         for method in METHODS:
-            sel = sorted((r for r in rows if r["study"] == kind and r["method"] == method), key=lambda r: r["ranks"])
+            sel = sorted((r for r in rows if r["study"] == kind and r["method"] == method and (grid is None or r["grid"] == grid)),
+                         key=lambda r: r["ranks"])
             if not sel:
                 continue
             base = sel[0]
@@ -92,9 +116,22 @@ def write_markdown(rows, path, args):
                 eff = ideal / r["seconds_per_step"]
                 split = " | ".join(f"{100 * r[e] / r['ClothStep']:.0f}%" if r["ClothStep"] else "-" for e in EVENTS)
                 lines.append(f"| {method} | {r['grid']}x{r['grid']} | {r['particles']} | {r['ranks']} | {r['seconds_per_step']:.4f} | "
-                             f"{eff:.2f} | {100 * r['implicit_fraction']:.1f}% | {r['ksp_iterations']:.1f} | {r['edge_cut']} | "
-                             f"{r['load_imbalance']:.3f} | {split} |")
+                             f"{100 * r['spread']:.0f}% | {eff:.2f} | {r['setup_seconds']:.2f} | {r['memory_mb']:.0f} | "
+                             f"{r['memory_mb'] / base['memory_mb']:.2f} | {100 * r['implicit_fraction']:.1f}% | {r['rows_balance']:.2f} | "
+                             f"{r['ksp_iterations']:.1f} | {r['edge_cut']} | {r['load_imbalance']:.3f} | {split} |")
         return "\n".join(lines)
+
+    def balance():
+        sel = [r for r in rows if r["study"] == "balance"]
+        if not sel:
+            return "(not run: --balance)"
+        lines = ["| partition | ranks | s/step | spread | rows max/min | rebalances' seconds | edge cut | KSP its |", "|---" * 8 + "|"]
+        for r in sel:
+            lines.append(f"| {r['balance']} | {r['ranks']} | {r['seconds_per_step']:.4f} | {100 * r['spread']:.0f}% | {r['rows_balance']:.2f} | "
+                         f"{r['rebalance_seconds']:.2f} | {r['edge_cut']} | {r['ksp_iterations']:.1f} |")
+        return "\n".join(lines)
+
+    strong = "\n\n".join(f"### {n}x{n} particles\n\n{table('strong', n)}" for n in args.strong)
 
     text = f"""# Scaling
 
@@ -106,20 +143,33 @@ partitioning on more than one rank. Seconds per step is the median over the step
 first (which builds the matrix). Efficiency is the 1-rank time over (ranks x time) for strong
 scaling and the 1-rank time over the time for weak scaling. The event columns are the share of
 the step time spent in each `-log_view` event in the stage "Cloth steps" (every step but the
-first; slowest rank); the rest is the energies, the update and the KSP's own reductions.
+first; slowest rank); the rest is the energies, the update and the KSP's own reductions. Each
+line is the median of {args.repeats} runs by time per step; spread is (slowest - fastest) / median of
+them. Set-up is the `ClothSetUp` event (mesh, partition, distribution, split, system); peak MB is
+the largest rank's peak resident size (`-memory_view`), and memory / 1 rank its ratio to the 1-rank
+run's. Rows max/min is the largest rank's implicit particles over the smallest's, the mean over
+the steps.
 
 **4 ranks run on 2 cores** (oversubscribed, `--oversubscribe`): they time-share the cores, so
 their numbers say how the code behaves with more parts, not how it would scale on 4 cores.
 
-## Strong scaling ({args.strong}x{args.strong} particles)
+## Strong scaling
 
-{table('strong')}
+{strong}
 
 ## Weak scaling (about {args.weak_per_rank} particles per rank)
 
 {table('weak')}
 
 ![scaling](scaling.png)
+
+## The partition's weighing (hybrid + SOR, {args.strong[0]}x{args.strong[0]}, 2 ranks)
+
+By particles only (`-hc_partition_weights none`), weighed by the initial split's implicit particles
+(the default), and weighed with `-hc_rebalance 2 -hc_rebalance_threshold 1.05` (a check every
+other step); docs/distributed.md.
+
+{balance()}
 
 How subregions that cross ranks are solved: in the default `-hc_subregion_solve global` every
 implicit row is in one parallel KSP; PETSc's SOR is then block Jacobi across ranks (SOR inside
@@ -133,27 +183,33 @@ only. See docs/distributed.md.
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--strong", type=int, default=1000, help="grid side of the strong-scaling cloth (default 1000)")
+    p.add_argument("--strong", type=int, nargs="+", default=[1000, 2000], help="grid sides of the strong-scaling cloths (default 1000 2000: 1M and 4M)")
     p.add_argument("--weak-per-rank", type=int, default=250000, help="particles per rank in weak scaling (default 250000)")
     p.add_argument("--steps", type=int, default=6, help="steps per run (default 6)")
     p.add_argument("--ranks", type=int, nargs="+", default=[1, 2, 4])
+    p.add_argument("--repeats", type=int, default=3, help="runs of each configuration; the median is reported (default 3)")
+    p.add_argument("--balance", action=argparse.BooleanOptionalAction, default=True, help="the partition-weighing study (default on)")
     p.add_argument("--quick", action="store_true", help="small sizes, for a try-out: --strong 200 --weak-per-rank 10000")
     p.add_argument("--out", type=Path, default=DOCS, help="where the CSV, PNG and Markdown go (default docs/)")
     args = p.parse_args()
     if args.quick:
-        args.strong, args.weak_per_rank = 200, 10000
+        args.strong, args.weak_per_rank = [200], 10000
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for method in METHODS:
-            for ranks in args.ranks:
-                rows.append(dict(run(args.strong, ranks, method, args.steps, work), study="strong"))
+            for n in args.strong:
+                for ranks in args.ranks:
+                    rows.append(dict(run(n, ranks, method, args.steps, work, args.repeats), study="strong"))
             for ranks in args.ranks:
                 n = int(round((args.weak_per_rank * ranks) ** 0.5))
-                rows.append(dict(run(n, ranks, method, args.steps, work), study="weak"))
+                rows.append(dict(run(n, ranks, method, args.steps, work, args.repeats), study="weak"))
+        if args.balance:
+            for name, extra in BALANCE.items():
+                rows.append(dict(run(args.strong[0], 2, "hybrid+SOR", args.steps, work, args.repeats, extra), study="balance", balance=name))
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "scaling.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
         w.writeheader()
         w.writerows(rows)
     plot(rows, args.out / "scaling.png")

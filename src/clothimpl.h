@@ -10,24 +10,36 @@
 
 /* ---- the model's data ---- */
 
-/* The whole cloth in input numbering, as a mesh source builds it. Every rank builds it at set-up;
-   rank 0 keeps it for the output file, the others free it once their local part is extracted. */
+/* The cloth in input numbering as a mesh source builds it, and as the output file's /mesh shows
+   it: this rank's block of it, particles p0 .. p0 + np - 1 of np_global, springs s0 .. s0 + ns - 1
+   of ns_global and faces f0 .. f0 + nfaces - 1 of nfaces_global (PetscSplitOwnership's blocks in
+   rank order, model/block.c). The grid builds its block directly; a mesh file and the caller's
+   arrays are whole on every rank (p0 = 0, np = np_global) until ClothMeshKeepBlock cuts them, before
+   the partition. Spring ends and face corners are input indices. */
 typedef struct {
-  PetscInt           np;   /* particles */
-  PetscReal         *X;    /* rest positions, 3 per particle */
-  PetscReal         *mass; /* per particle */
+  PetscInt           np, p0, np_global; /* particles */
+  PetscReal         *X;                 /* rest positions, 3 per particle */
+  PetscReal         *mass;              /* per particle */
   PetscBool         *pinned;
-  PetscInt           ns;   /* springs */
-  PetscInt          *ends; /* 2 per spring, input indices */
+  PetscInt           ns, s0, ns_global; /* springs */
+  PetscInt          *ends;              /* 2 per spring, input indices */
   ClothSpringFamily *family;
-  PetscInt           nfaces;     /* display faces (and the wind's surface) */
-  PetscInt           face_size;  /* 4: quads, 3: triangles */
-  PetscInt          *faces;      /* face_size indices each */
-  PetscInt          *region;     /* per particle: its material region, 0 for none (model/material.c) */
-  PetscInt          *face_group; /* per face: its group in the mesh file, -1 for none (model/obj.c) */
+  PetscInt           nfaces, f0, nfaces_global; /* display faces (and the wind's surface) */
+  PetscInt           face_size;                 /* 4: quads, 3: triangles */
+  PetscInt          *faces;                     /* face_size indices each */
+  PetscInt          *region;                    /* per particle: its material region, 0 for none (model/material.c) */
+  PetscInt          *face_group;                /* per face: its group in the mesh file, -1 for none (model/obj.c) */
   PetscInt           ngroups;
   char             **groups; /* the groups' names */
 } ClothMesh;
+
+/* The rank whose block of N items (model/block.c) holds item p */
+static inline PetscMPIInt ClothBlockOwner(PetscInt N, PetscMPIInt size, PetscInt p)
+{
+  const PetscInt q = N / size, r = N % size;
+
+  return (PetscMPIInt)(p < r * (q + 1) ? p / (q + 1) : r + (p - r * (q + 1)) / q);
+}
 
 /* Material of one spring family: stretch stiffness k, compression stiffness kc (structural only;
    the others compress with k) and damping kd along the spring */
@@ -102,7 +114,9 @@ typedef enum {
   CLOTH_PARTITION_DEFAULT, /* metis on more than one rank, else contiguous */
   CLOTH_PARTITION_CONTIGUOUS,
   CLOTH_PARTITION_METIS,
-  CLOTH_PARTITION_METIS_RECURSIVE
+  CLOTH_PARTITION_METIS_RECURSIVE,
+  CLOTH_PARTITION_PTSCOTCH,
+  CLOTH_PARTITION_GRID
 } ClothPartitioner;
 PETSC_INTERN const char *const ClothPartitioners[];
 
@@ -114,9 +128,15 @@ typedef struct {
   PetscInt        *ghosts;          /* global indices of ghosts */
   PetscInt        *input_of_global; /* natural (input) index of each owned and ghost particle */
   PetscInt         np_global, npinned_global, nfaces_global, face_size;
-  PetscInt         nlfaces, *lfaces; /* faces with an owned corner, in local indices (face_size each) */
-  PetscInt         edge_cut;         /* springs whose ends are on different ranks */
-  PetscReal        load_imbalance;   /* largest rank's particles over the mean */
+  PetscInt         nlfaces, *lfaces;      /* faces with an owned corner, in local indices (face_size each) */
+  PetscInt         edge_cut;              /* springs whose ends are on different ranks */
+  PetscReal        load_imbalance;        /* largest rank's particles over the mean */
+  PetscBool        weigh;                 /* -hc_partition_weights implicit: partition again by the initial split's work (cloth/balance.c) */
+  PetscBool        weighted;              /* it did */
+  PetscReal        implicit_imbalance[2]; /* the largest rank's implicit particles over the mean, at set-up before and after (0: none) */
+  PetscInt         rebalance_every;       /* -hc_rebalance K: check every K steps (0: never) */
+  PetscReal        rebalance_threshold;   /* -hc_rebalance_threshold */
+  PetscInt         rebalances;            /* done in this run */
   PetscInt         counts[CLOTH_NUM_FAMILIES];
   Vec              label;   /* ghosted scalar vector for per-particle exchange */
   Vec              natural; /* block vector in input order, for output */
@@ -209,7 +229,7 @@ static inline PetscBool ClothHasSystem(Cloth cloth)
 }
 
 PETSC_INTERN PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton,
-  CLOTH_Prealloc;
+  CLOTH_Prealloc, CLOTH_SetUp, CLOTH_Partition, CLOTH_Distribute, CLOTH_Rebalance;
 
 /* ---- options (options.c): each reads, checks and documents one option kind, and records its key ---- */
 

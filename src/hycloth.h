@@ -55,6 +55,9 @@ typedef struct {
   PetscInt           ksp_fallbacks;     /* solves of the step that failed and were taken on by CG (-hc_ksp_fallback) */
   PetscInt           solver;            /* ClothSolverChoice of its (last) solve: which KSP solved, and why (-hc_solver) */
   PetscReal          solver_estimate;   /* -hc_solver auto: the iterations predicted for the step's own KSP (0: none) */
+  PetscInt           implicit_rows_min; /* the fewest implicit particles a rank owns this step */
+  PetscInt           implicit_rows_max; /* the most */
+  PetscReal          rebalance_seconds; /* -hc_rebalance: the repartition after this step took this long (0: none) */
   PetscReal          wall_seconds;      /* wall time of this step */
 } ClothStats;
 

@@ -105,7 +105,7 @@ def test_a_non_finite_initial_state_is_refused(tmp_path, ranks):
         "try:\n"
         "    c.step()\n"
         "except Exception as e:\n"
-        "    print('ERROR', e, flush=True)\n"
+        "    print(f'ERROR {e}', flush=True)  # one write: the ranks' lines must not interleave\n"
         "else:\n"
         "    print('NO ERROR', flush=True)\n"
         "c.destroy()\n")

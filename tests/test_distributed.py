@@ -19,7 +19,7 @@ def test_positions_agree_across_ranks_and_partitioners(tmp_path, integrator):
     x_ref = ref["steps/000050/position"][:]
     stats_ref = ref["stats"][:]
     for ranks in (2, 3, 4):
-        for partition in ("metis", "contiguous", "metis_recursive"):
+        for partition in ("metis", "contiguous", "metis_recursive", "ptscotch", "grid"):
             f = run(tmp_path, f"{partition}{ranks}", CLOTH + ["-hc_integrator", integrator, "-hc_partition", partition], ranks)
             assert f.attrs["partition"].decode() == partition and f.attrs["ranks"] == ranks
             diff = np.max(np.abs(f["steps/000050/position"][:] - x_ref))

@@ -50,6 +50,9 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  ksp_fallbacks
         PetscInt  solver
         PetscReal solver_estimate
+        PetscInt  implicit_rows_min
+        PetscInt  implicit_rows_max
+        PetscReal rebalance_seconds
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)

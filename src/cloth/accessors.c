@@ -149,7 +149,7 @@ PetscErrorCode ClothSetParticles(Cloth cloth, PetscInt np, const PetscReal X[], 
   PetscCheck(!cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Set the particles before ClothSetUp");
   PetscCheck(np > 0, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE, "Need at least one particle, not %" PetscInt_FMT, np);
   PetscCall(ClothMeshDestroy(mesh));
-  mesh->np = np;
+  mesh->np = mesh->np_global = np; /* whole on every rank (ClothMeshKeepBlock cuts it) */
   PetscCall(PetscMalloc3(3 * np, &mesh->X, np, &mesh->mass, np, &mesh->pinned));
   for (PetscInt p = 0; p < np; p++) {
     for (PetscInt c = 0; c < 3; c++) {
@@ -183,7 +183,7 @@ PetscErrorCode ClothSetSprings(Cloth cloth, PetscInt ns, const PetscInt ends[], 
     mesh->ends[2 * s + 1] = b;
     mesh->family[s]       = family[s];
   }
-  mesh->ns = ns;
+  mesh->ns = mesh->ns_global = ns;
   PetscFunctionReturn(0);
 }
 

@@ -13,7 +13,8 @@
 
 PetscClassId  CLOTH_CLASSID;
 PetscLogStage CLOTH_StageFirst, CLOTH_StageSteps;
-PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton, CLOTH_Prealloc;
+PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, CLOTH_Solve, CLOTH_Ghost, CLOTH_Output, CLOTH_Step, CLOTH_Newton, CLOTH_Prealloc,
+  CLOTH_SetUp, CLOTH_Partition, CLOTH_Distribute, CLOTH_Rebalance;
 
 const char *const        ClothSpringFamilies[]   = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
 static const char *const ClothOrient[]           = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
@@ -40,6 +41,10 @@ PetscErrorCode ClothInitializePackage(void)
   PetscCall(PetscLogEventRegister("ClothSubregions", CLOTH_CLASSID, &CLOTH_Subregions));
   PetscCall(PetscLogEventRegister("ClothAssembly", CLOTH_CLASSID, &CLOTH_Assembly));
   PetscCall(PetscLogEventRegister("ClothPrealloc", CLOTH_CLASSID, &CLOTH_Prealloc));
+  PetscCall(PetscLogEventRegister("ClothSetUp", CLOTH_CLASSID, &CLOTH_SetUp));
+  PetscCall(PetscLogEventRegister("ClothPartition", CLOTH_CLASSID, &CLOTH_Partition));
+  PetscCall(PetscLogEventRegister("ClothDistribute", CLOTH_CLASSID, &CLOTH_Distribute));
+  PetscCall(PetscLogEventRegister("ClothRebalance", CLOTH_CLASSID, &CLOTH_Rebalance));
   PetscCall(PetscLogEventRegister("ClothSolve", CLOTH_CLASSID, &CLOTH_Solve));
   PetscCall(PetscLogEventRegister("ClothNewton", CLOTH_CLASSID, &CLOTH_Newton));
   PetscCall(PetscLogEventRegister("ClothGhostExch", CLOTH_CLASSID, &CLOTH_Ghost));
@@ -238,9 +243,30 @@ static PetscErrorCode LayoutSetFromOptions(PetscOptionItems *PetscOptionsObject,
                               "Springs across ranks: computed on both ranks (redundant), or once and the ghost share added back (reverse)", modes, 2, &mode,
                               NULL));
   cloth->layout.reverse_forces = (PetscBool)mode;
-  PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_partition", "How particles are shared among ranks (default: metis on more than one rank)",
-                              ClothPartitioners, 4, &part, NULL));
+  PetscCall(
+    ClothOptionsEList(PetscOptionsObject, "-hc_partition",
+                      "How particles are shared among ranks: metis (on rank 0), metis_recursive, ptscotch (in parallel, MatPartitioning), grid (rectangles of the grid), contiguous (input order); default: metis on more than one rank",
+                      ClothPartitioners, 6, &part, NULL));
   cloth->layout.partitioner = (ClothPartitioner)part;
+  {
+    const char *const weights[] = {"none", "implicit", "ClothPartitionWeights", "", NULL};
+    PetscInt          w         = 1;
+
+    PetscCall(
+      ClothOptionsEList(PetscOptionsObject, "-hc_partition_weights",
+                        "implicit: when the initial split leaves one rank 10% more implicit particles than the mean, partition again balancing them too "
+                        "(metis, metis_recursive, ptscotch); none: by particles only",
+                        weights, 2, &w, NULL));
+    cloth->layout.weigh = (PetscBool)w;
+  }
+  PetscCall(
+    ClothOptionsInt(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_rebalance",
+                    "Every K steps, partition again weighing the step's implicit particles when they are imbalanced past -hc_rebalance_threshold (0: never)", 0,
+                    &cloth->layout.rebalance_every, NULL));
+  if (!cloth->layout.rebalance_threshold) cloth->layout.rebalance_threshold = 1.2;
+  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_rebalance_threshold",
+                             "-hc_rebalance: the largest rank's implicit particles over the mean that start a repartition", CLOTH_POSITIVE,
+                             &cloth->layout.rebalance_threshold, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -298,36 +324,39 @@ PetscErrorCode ClothInitialEnergies(Cloth cloth)
 
 PetscErrorCode ClothSetUp(Cloth cloth)
 {
-  MPI_Comm    comm = PetscObjectComm((PetscObject)cloth);
-  PetscMPIInt rank;
+  MPI_Comm comm = PetscObjectComm((PetscObject)cloth);
 
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   if (cloth->setupcalled) PetscFunctionReturn(0);
-  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCall(PetscLogEventBegin(CLOTH_SetUp, cloth, 0, 0, 0));
   if (cloth->shape.mesh_file[0]) PetscCall(ClothMeshCreateOBJ(cloth, cloth->shape.mesh_file, &cloth->mesh));
   else if (!cloth->shape.user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));
-  PetscCheck(cloth->mesh.np > 0, comm, PETSC_ERR_USER_INPUT, "The cloth has no particles");
-  cloth->layout.np_global     = cloth->mesh.np;
-  cloth->layout.nfaces_global = cloth->mesh.nfaces;
+  PetscCheck(cloth->mesh.np_global > 0, comm, PETSC_ERR_USER_INPUT, "The cloth has no particles");
+  cloth->layout.np_global     = cloth->mesh.np_global;
+  cloth->layout.nfaces_global = cloth->mesh.nfaces_global;
   cloth->layout.face_size     = cloth->mesh.face_size;
-  for (PetscInt p = 0; p < cloth->mesh.np; p++)
-    PetscCheck(!PetscIsInfOrNanReal(cloth->mesh.mass[p]) && cloth->mesh.mass[p] > 0, comm, PETSC_ERR_USER_INPUT,
-               "particle mass must be a finite positive number, not %g", (double)cloth->mesh.mass[p]);
+  PetscCall(ClothMeshCheckMasses(cloth, &cloth->mesh));
   PetscCall(ClothMeshApplyRegions(cloth, &cloth->mesh));
   PetscCall(ClothMeshApplyPins(cloth, &cloth->mesh));
-  cloth->layout.npinned_global = 0;
-  for (PetscInt p = 0; p < cloth->mesh.np; p++) cloth->layout.npinned_global += cloth->mesh.pinned[p];
-  for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) cloth->layout.counts[f] = 0;
-  for (PetscInt s = 0; s < cloth->mesh.ns; s++) cloth->layout.counts[cloth->mesh.family[s]]++;
-  PetscCall(ClothDistribute(cloth));
+  PetscCall(ClothMeshKeepBlock(cloth, &cloth->mesh)); /* from here on no rank holds the whole cloth */
+  {
+    PetscInt counts[CLOTH_NUM_FAMILIES + 1] = {0};
+
+    for (PetscInt s = 0; s < cloth->mesh.ns; s++) counts[cloth->mesh.family[s]]++;
+    for (PetscInt p = 0; p < cloth->mesh.np; p++) counts[CLOTH_NUM_FAMILIES] += cloth->mesh.pinned[p];
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, counts, CLOTH_NUM_FAMILIES + 1, MPIU_INT, MPI_SUM, comm));
+    for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++) cloth->layout.counts[f] = counts[f];
+    cloth->layout.npinned_global = counts[CLOTH_NUM_FAMILIES];
+  }
+  PetscCall(ClothDistribute(cloth, NULL));
   PetscCall(ClothSplitSetUp(cloth));
+  PetscCall(ClothBalanceSetUp(cloth)); /* -hc_partition_weights */
   if (cloth->ops->setup) PetscCall(cloth->ops->setup(cloth));
   PetscCall(ClothSystemSetUp(cloth));
   PetscCall(ClothContactSetUp(cloth));
-  /* rank 0 keeps the whole mesh for the output file */
-  if (rank) PetscCall(ClothMeshDestroy(&cloth->mesh));
   PetscCall(ClothInitialEnergies(cloth));
+  PetscCall(PetscLogEventEnd(CLOTH_SetUp, cloth, 0, 0, 0));
   /* the options this set-up used, as a checkpoint keeps them and a restart compares them */
   PetscCall(ClothOptionsRecordValue("-hc_integrator", "%s", ((PetscObject)cloth)->type_name));
   PetscCall(PetscFree(cloth->run.settings));
@@ -356,18 +385,13 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   if (c->out) ierr = ClothOutputClose(c, PETSC_FALSE);
   if (c->ops->destroy) PetscCall(c->ops->destroy(c));
   PetscCall(ClothMeshDestroy(&c->mesh));
-  PetscCall(ClothLayoutDestroy(&c->layout));
-  PetscCall(PetscFree3(c->layout.input_of_global, c->mass, c->pinned));
-  PetscCall(PetscFree4(c->springs.ends, c->springs.family, c->springs.rest, c->springs.region));
+  PetscCall(ClothDistributeReset(c));
   PetscCall(PetscFree(c->pins.indices));
   PetscCall(PetscFree(c->run.settings));
-  PetscCall(VecDestroy(&c->X));
-  PetscCall(VecDestroy(&c->V));
-  PetscCall(VecDestroy(&c->F));
-  PetscCall(ClothSplitDestroy(&c->split));
+  PetscCall(ClothSplitDestroy(c));
   PetscCall(ClothSystemDestroy(&c->system));
   PetscCall(ClothNewtonDestroy(&c->newton));
-  PetscCall(ClothContactDestroy(&c->contact));
+  PetscCall(ClothContactDestroy(c));
   PetscCall(ClothBlowupDestroy(&c->blowup));
   PetscCall(ClothEffectsDestroy(c));
   PetscCall(PetscHeaderDestroy(cloth));

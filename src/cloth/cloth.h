@@ -1,4 +1,4 @@
-/* What the object's own files (cloth.c, run.c, view.c, accessors.c) share */
+/* What the object's own files (cloth.c, run.c, view.c, accessors.c, balance.c) share */
 #ifndef CLOTH_CLOTH_H
 #define CLOTH_CLOTH_H
 
@@ -6,5 +6,7 @@
 
 PETSC_INTERN PetscLogStage  CLOTH_StageFirst, CLOTH_StageSteps;
 PETSC_INTERN PetscErrorCode ClothInitialEnergies(Cloth);
+PETSC_INTERN PetscErrorCode ClothBalanceSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothRebalance(Cloth, PetscReal *);
 
 #endif

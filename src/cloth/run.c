@@ -2,6 +2,7 @@
    progress line, and the warning for options nobody read */
 #include "cloth.h"
 #include "parallel/parallel.h"
+#include "split/split.h"
 #include "contact/contact.h"
 #include "integrators/integrators.h"
 #include "effects/effect.h"
@@ -19,6 +20,22 @@ static PetscErrorCode InitialStateChanged(Cloth cloth)
   PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &x));
   PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &v));
   if (x != cloth->blowup->initial_state[0] || v != cloth->blowup->initial_state[1]) PetscCall(ClothInitialEnergies(cloth));
+  PetscFunctionReturn(0);
+}
+
+/* The fewest and the most implicit particles a rank owns this step: the solve's balance */
+static PetscErrorCode ImplicitRowsPerRank(Cloth cloth)
+{
+  PetscInt mine[2] = {0, 0}, all[2];
+
+  PetscFunctionBegin;
+  if (ClothHasSystem(cloth)) {
+    mine[0] = cloth->split->nimplicit_local;
+    mine[1] = -mine[0];
+  }
+  PetscCallMPI(MPIU_Allreduce(mine, all, 2, MPIU_INT, MPI_MAX, PetscObjectComm((PetscObject)cloth)));
+  cloth->stats.implicit_rows_max = all[0];
+  cloth->stats.implicit_rows_min = -all[1];
   PetscFunctionReturn(0);
 }
 
@@ -55,6 +72,7 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.ksp_fallbacks       = report.ksp_fallbacks;
     cloth->stats.solver              = report.solver;
     cloth->stats.solver_estimate     = report.solver_estimate;
+    PetscCall(ImplicitRowsPerRank(cloth));
   }
   cloth->step++;
   cloth->time = cloth->step * cloth->dt;
@@ -66,6 +84,7 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->stats.time         = cloth->time;
   cloth->stats.wall_seconds = t1 - t0;
   PetscCall(ClothBlowupCheck(cloth));
+  PetscCall(ClothRebalance(cloth, &cloth->stats.rebalance_seconds)); /* -hc_rebalance */
   PetscFunctionReturn(0);
 }
 

@@ -31,6 +31,11 @@ PetscErrorCode ClothView(Cloth cloth, PetscViewer viewer)
                                      ClothPartitioners[cloth->layout.partitioner], cloth->layout.edge_cut,
                                      100.0 * cloth->layout.edge_cut / PetscMax(1, cloth->layout.counts[0] + cloth->layout.counts[1] + cloth->layout.counts[2]),
                                      (double)cloth->layout.load_imbalance));
+  if (cloth->setupcalled && cloth->layout.implicit_imbalance[0] > 0)
+    PetscCall(PetscViewerASCIIPrintf(viewer, "implicit particles of the initial split: imbalance %.3f%s (-hc_partition_weights)\n",
+                                     (double)cloth->layout.implicit_imbalance[0], cloth->layout.weighted ? "" : ", kept"));
+  if (cloth->layout.weighted)
+    PetscCall(PetscViewerASCIIPrintf(viewer, "partitioned again weighing them: imbalance %.3f\n", (double)cloth->layout.implicit_imbalance[1]));
   for (PetscInt f = 0; f < CLOTH_NUM_FAMILIES; f++)
     PetscCall(PetscViewerASCIIPrintf(viewer, "%s: k %g, kc %g, kd %g\n", ClothSpringFamilies[f], (double)cloth->mat.family[f].k,
                                      (double)cloth->mat.family[f].kc, (double)cloth->mat.family[f].kd));

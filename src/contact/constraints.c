@@ -80,13 +80,24 @@ PetscErrorCode ClothContactSetUp(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothContactDestroy(ClothContact *contact)
+/* What ClothContactSetUp made for the particles a rank holds; the options stay */
+PetscErrorCode ClothContactTearDown(Cloth cloth)
+{
+  ClothContact c = cloth->contact;
+
+  PetscFunctionBegin;
+  PetscCall(PetscFree5(c->kind, c->normal, c->dv, c->removed, c->friction));
+  PetscCall(PetscFree(c->spacing));
+  c->n = 0;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothContactDestroy(Cloth cloth)
 {
   PetscFunctionBegin;
-  if (!*contact) PetscFunctionReturn(0);
-  PetscCall(PetscFree5((*contact)->kind, (*contact)->normal, (*contact)->dv, (*contact)->removed, (*contact)->friction));
-  PetscCall(PetscFree((*contact)->spacing));
-  PetscCall(PetscFree(*contact));
+  if (!cloth->contact) PetscFunctionReturn(0);
+  PetscCall(ClothContactTearDown(cloth));
+  PetscCall(PetscFree(cloth->contact));
   PetscFunctionReturn(0);
 }
 

@@ -30,6 +30,7 @@ typedef struct {
 } ClothNewtonReport;
 PETSC_INTERN PetscErrorCode ClothNewtonCreate(struct _ClothNewton **);
 PETSC_INTERN PetscErrorCode ClothNewtonSetFromOptions(PetscOptionItems *, Cloth);
+PETSC_INTERN PetscErrorCode ClothNewtonReset(struct _ClothNewton *);
 PETSC_INTERN PetscErrorCode ClothNewtonDestroy(struct _ClothNewton **);
 PETSC_INTERN PetscErrorCode ClothNewtonIterate(Cloth, Vec, ClothNewtonReport *);
 PETSC_INTERN PetscErrorCode ClothNewtonView(Cloth, char[], size_t);

@@ -71,16 +71,24 @@ PetscErrorCode ClothNewtonView(Cloth cloth, char text[], size_t len)
   PetscFunctionReturn(0);
 }
 
+/* The iterations' vectors (made again at the next step that iterates); the options stay */
+PetscErrorCode ClothNewtonReset(struct _ClothNewton *newton)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDestroy(&newton->fi0));
+  PetscCall(VecDestroy(&newton->fk));
+  PetscCall(VecDestroy(&newton->prev));
+  PetscCall(VecDestroy(&newton->Xs));
+  PetscCall(VecDestroy(&newton->Vs));
+  PetscCall(VecDestroy(&newton->Fs));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothNewtonDestroy(struct _ClothNewton **newton)
 {
   PetscFunctionBegin;
   if (!*newton) PetscFunctionReturn(0);
-  PetscCall(VecDestroy(&(*newton)->fi0));
-  PetscCall(VecDestroy(&(*newton)->fk));
-  PetscCall(VecDestroy(&(*newton)->prev));
-  PetscCall(VecDestroy(&(*newton)->Xs));
-  PetscCall(VecDestroy(&(*newton)->Vs));
-  PetscCall(VecDestroy(&(*newton)->Fs));
+  PetscCall(ClothNewtonReset(*newton));
   PetscCall(PetscFree(*newton));
   PetscFunctionReturn(0);
 }

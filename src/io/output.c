@@ -25,6 +25,8 @@ typedef struct {
   double ksp_residual;
   int    ksp_reason, newton_iterations, contacts, ksp_fallbacks, solver;
   double newton_residual, wall_seconds, solver_estimate;
+  int    implicit_rows_min, implicit_rows_max;
+  double rebalance_seconds;
 } StatsRow;
 
 struct _ClothOutput {
@@ -42,51 +44,57 @@ struct _ClothOutput {
 
 #define OUTCHECK(call, what) ClothH5Check(cloth, call, cloth->out->h5, what)
 
-/* A dataset of rows x cols written whole by rank 0 (data NULL elsewhere), with its checksum */
-static PetscErrorCode WriteRootDataset(Cloth cloth, hid_t group, const char *name, hid_t type, hsize_t rows, hsize_t cols, const void *data)
+/* A dataset of rows x cols, each rank writing its block of rows (from row `start`, `n` of them) in
+   one collective call, with its checksum */
+static PetscErrorCode WriteBlockDataset(Cloth cloth, hid_t group, const char *name, hid_t type, hsize_t rows, hsize_t cols, hsize_t start, hsize_t n,
+                                        const void *data)
 {
-  hsize_t     dims[2] = {rows, cols};
-  hid_t       space   = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), dset;
-  herr_t      err     = 0;
-  PetscMPIInt rank;
+  hsize_t dims[2] = {rows, cols}, offset[2] = {start, 0}, count[2] = {n, cols};
+  hid_t   fspace = H5Screate_simple(cols > 1 ? 2 : 1, dims, NULL), mspace = H5Screate_simple(cols > 1 ? 2 : 1, count, NULL), dset, dxpl;
 
   PetscFunctionBegin;
-  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
-  dset = H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  dset = H5Dcreate2(group, name, type, fspace, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(dset, "create a dataset");
-  if (!rank && rows) err = H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
-  OUTCHECK(err, "write the mesh");
-  PetscCall(ClothH5WriteChecksum(cloth, cloth->out->h5, dset, data, rank ? 0 : rows * cols * H5Tget_size(type)));
+  if (n) H5Sselect_hyperslab(fspace, H5S_SELECT_SET, offset, NULL, count, NULL);
+  else { /* a rank with none of the rows still takes part */ H5Sselect_none(fspace);
+    H5Sselect_none(mspace);
+  }
+  dxpl = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE);
+  if (rows) OUTCHECK(H5Dwrite(dset, type, mspace, fspace, dxpl, data), "write the mesh");
+  PetscCall(ClothH5WriteChecksum(cloth, cloth->out->h5, dset, data, n * cols * H5Tget_size(type)));
+  H5Pclose(dxpl);
   H5Dclose(dset);
-  H5Sclose(space);
+  H5Sclose(mspace);
+  H5Sclose(fspace);
   PetscFunctionReturn(0);
 }
 
+/* /mesh in input order, written collectively from the ranks' blocks (no rank holds it whole) */
 static PetscErrorCode WriteMesh(Cloth cloth)
 {
   const ClothMesh *mesh = &cloth->mesh;
-  PetscMPIInt      rank;
-  PetscInt        *pinned = NULL, *family = NULL, ns = cloth->layout.counts[0] + cloth->layout.counts[1] + cloth->layout.counts[2];
+  const hsize_t    np = mesh->np_global, ns = mesh->ns_global, nf = mesh->nfaces_global, p0 = mesh->p0, s0 = mesh->s0, f0 = mesh->f0;
+  PetscInt        *pinned, *family, npinned = 0, pin0 = 0;
   hid_t            group;
 
   PetscFunctionBegin;
-  PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)cloth), &rank));
-  if (!rank) {
-    PetscCall(PetscMalloc2(cloth->layout.npinned_global, &pinned, ns, &family));
-    for (PetscInt p = 0, k = 0; p < mesh->np; p++)
-      if (mesh->pinned[p]) pinned[k++] = p;
-    for (PetscInt s = 0; s < ns; s++) family[s] = mesh->family[s];
-  }
+  PetscCall(PetscMalloc2(mesh->np + 1, &pinned, mesh->ns + 1, &family));
+  for (PetscInt k = 0; k < mesh->np; k++)
+    if (mesh->pinned[k]) pinned[npinned++] = mesh->p0 + k;
+  for (PetscInt k = 0; k < mesh->ns; k++) family[k] = mesh->family[k];
+  PetscCallMPI(MPI_Exscan(&npinned, &pin0, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  if (!mesh->p0) pin0 = 0; /* MPI_Exscan leaves rank 0's undefined */
   group = H5Gcreate2(cloth->out->file, "mesh", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(group, "create /mesh");
-  PetscCall(WriteRootDataset(cloth, group, "rest_position", H5T_NATIVE_DOUBLE, cloth->layout.np_global, 3, rank ? NULL : mesh->X));
-  PetscCall(WriteRootDataset(cloth, group, "mass", H5T_NATIVE_DOUBLE, cloth->layout.np_global, 1, rank ? NULL : mesh->mass));
-  PetscCall(WriteRootDataset(cloth, group, "springs", H5T_NATIVE_PETSCINT, ns, 2, rank ? NULL : mesh->ends));
-  PetscCall(WriteRootDataset(cloth, group, "spring_family", H5T_NATIVE_PETSCINT, ns, 1, family));
-  PetscCall(WriteRootDataset(cloth, group, cloth->layout.face_size == 4 ? "quads" : "triangles", H5T_NATIVE_PETSCINT, cloth->layout.nfaces_global,
-                             cloth->layout.face_size, rank ? NULL : mesh->faces));
-  PetscCall(WriteRootDataset(cloth, group, "pinned", H5T_NATIVE_PETSCINT, cloth->layout.npinned_global, 1, pinned));
-  PetscCall(WriteRootDataset(cloth, group, "region", H5T_NATIVE_PETSCINT, cloth->layout.np_global, 1, rank ? NULL : mesh->region));
+  PetscCall(WriteBlockDataset(cloth, group, "rest_position", H5T_NATIVE_DOUBLE, np, 3, p0, mesh->np, mesh->X));
+  PetscCall(WriteBlockDataset(cloth, group, "mass", H5T_NATIVE_DOUBLE, np, 1, p0, mesh->np, mesh->mass));
+  PetscCall(WriteBlockDataset(cloth, group, "springs", H5T_NATIVE_PETSCINT, ns, 2, s0, mesh->ns, mesh->ends));
+  PetscCall(WriteBlockDataset(cloth, group, "spring_family", H5T_NATIVE_PETSCINT, ns, 1, s0, mesh->ns, family));
+  PetscCall(
+    WriteBlockDataset(cloth, group, mesh->face_size == 4 ? "quads" : "triangles", H5T_NATIVE_PETSCINT, nf, mesh->face_size, f0, mesh->nfaces, mesh->faces));
+  PetscCall(WriteBlockDataset(cloth, group, "pinned", H5T_NATIVE_PETSCINT, cloth->layout.npinned_global, 1, pin0, npinned, pinned));
+  PetscCall(WriteBlockDataset(cloth, group, "region", H5T_NATIVE_PETSCINT, np, 1, p0, mesh->np, mesh->region));
   {
     const char *names = "0 structural, 1 shear, 2 bending";
     PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, group, "spring_families", names));
@@ -146,6 +154,9 @@ static hid_t StatsType(void)
   STATS_FIELD(wall_seconds, H5T_NATIVE_DOUBLE);
   STATS_FIELD(solver, H5T_NATIVE_INT);
   STATS_FIELD(solver_estimate, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(implicit_rows_min, H5T_NATIVE_INT);
+  STATS_FIELD(implicit_rows_max, H5T_NATIVE_INT);
+  STATS_FIELD(rebalance_seconds, H5T_NATIVE_DOUBLE);
 #undef STATS_FIELD
   return type;
 }
@@ -411,6 +422,14 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
     PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "load_imbalance", H5T_NATIVE_DOUBLE, &imbalance));
   }
   {
+    double implicit[2] = {cloth->layout.implicit_imbalance[0], cloth->layout.implicit_imbalance[1]};
+    int    weighted    = cloth->layout.weighted;
+
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "implicit_imbalance_initial", H5T_NATIVE_DOUBLE, &implicit[0]));
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "implicit_imbalance", H5T_NATIVE_DOUBLE, &implicit[1]));
+    PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "partition_weighted", H5T_NATIVE_INT, &weighted));
+  }
+  {
     double e[2] = {cloth->stats.kinetic_energy, cloth->stats.potential_energy};
 
     PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "initial_kinetic_energy", H5T_NATIVE_DOUBLE, &e[0]));
@@ -487,6 +506,9 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->wall_seconds        = s->wall_seconds;
   row->solver              = (int)s->solver;
   row->solver_estimate     = s->solver_estimate;
+  row->implicit_rows_min   = (int)s->implicit_rows_min;
+  row->implicit_rows_max   = (int)s->implicit_rows_max;
+  row->rebalance_seconds   = s->rebalance_seconds;
   PetscFunctionReturn(0);
 }
 

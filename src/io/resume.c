@@ -25,6 +25,9 @@ static const char *const may_change[] = {
   "hc_system_pattern",
   "hc_newton_rtol",
   "hc_partition",
+  "hc_partition_weights",
+  "hc_rebalance",
+  "hc_rebalance_threshold",
   "hc_ghost_forces",
   "hc_aij_fill",
   /* which KSP solves (the policy, issue 14): like the -ksp_ and -pc_ flags, the solve, not the physics */

@@ -69,7 +69,7 @@ PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   PetscFunctionReturn(0);
 }
 
-/* Each particle's region (0: none) and its mass scaled */
+/* Each particle's region (0: none) and its mass scaled, on the particles the mesh holds */
 PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
 {
   PetscFunctionBegin;
@@ -81,8 +81,10 @@ PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
   for (PetscInt r = 0; r < cloth->mat.nregions; r++) {
     const ClothRegion *region = &cloth->mat.regions[r];
 
-    if (cloth->shape.mesh_file[0]) {
+    if (cloth->shape.mesh_file[0]) { /* a mesh file is whole here: its faces give the particles' groups */
       PetscInt g;
+
+      PetscCheck(mesh->np == mesh->np_global, PETSC_COMM_SELF, PETSC_ERR_PLIB, "The regions of mesh groups need the whole mesh");
 
       for (g = 0; g < mesh->ngroups; g++)
         if (!strcmp(mesh->groups[g], region->group)) break;
@@ -92,9 +94,12 @@ PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
       for (PetscInt f = 0; f < mesh->nfaces; f++)
         if (mesh->face_group[f] == g)
           for (PetscInt c = 0; c < mesh->face_size; c++) mesh->region[mesh->faces[mesh->face_size * f + c]] = r + 1;
-    } else {
-      for (PetscInt j = region->rect[2]; j <= region->rect[3]; j++)
-        for (PetscInt i = region->rect[0]; i <= region->rect[1]; i++) mesh->region[j * cloth->shape.nx + i] = r + 1;
+    } else { /* the grid's block */
+      for (PetscInt k = 0; k < mesh->np; k++) {
+        const PetscInt i = (mesh->p0 + k) % cloth->shape.nx, j = (mesh->p0 + k) / cloth->shape.nx;
+
+        if (i >= region->rect[0] && i <= region->rect[1] && j >= region->rect[2] && j <= region->rect[3]) mesh->region[k] = r + 1;
+      }
     }
   }
   for (PetscInt p = 0; p < mesh->np; p++)

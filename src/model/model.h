@@ -9,6 +9,11 @@
 PETSC_INTERN PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *, Cloth);
 PETSC_INTERN PetscErrorCode ClothMeshApplyRegions(Cloth, ClothMesh *);
 
+/* a rank's block of the mesh (block.c) */
+PETSC_INTERN PetscErrorCode ClothMeshBlock(MPI_Comm, PetscInt, PetscInt *, PetscInt *);
+PETSC_INTERN PetscErrorCode ClothMeshKeepBlock(Cloth, ClothMesh *);
+PETSC_INTERN PetscErrorCode ClothMeshCheckMasses(Cloth, const ClothMesh *);
+
 /* mesh sources (grid.c, obj.c) */
 PETSC_INTERN PetscErrorCode ClothMeshCreateGrid(Cloth, ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshCreateOBJ(Cloth, const char[], ClothMesh *);

@@ -542,10 +542,15 @@ static PetscErrorCode MeshFromFile(Cloth cloth, ObjFile *obj, ClothMesh *mesh)
       mesh->face_group[d++] = obj->fgroup[f];
     }
   }
-  mesh->ngroups = obj->ngroups;
-  mesh->groups  = obj->groups; /* the mesh keeps the names */
-  obj->groups   = NULL;
-  obj->ngroups  = 0;
+  /* the whole mesh, on every rank (ClothMeshKeepBlock cuts it) */
+  mesh->np_global     = mesh->np;
+  mesh->ns_global     = mesh->ns;
+  mesh->nfaces_global = mesh->nfaces;
+  mesh->p0 = mesh->s0 = mesh->f0 = 0;
+  mesh->ngroups                  = obj->ngroups;
+  mesh->groups                   = obj->groups; /* the mesh keeps the names */
+  obj->groups                    = NULL;
+  obj->ngroups                   = 0;
   PetscFunctionReturn(0);
 }
 

@@ -62,14 +62,24 @@ PetscErrorCode ClothSplitSetUp(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothSplitDestroy(ClothSplit *split)
+/* What ClothSplitSetUp made for the particles and springs a rank holds; the options stay */
+PetscErrorCode ClothSplitReset(Cloth cloth)
+{
+  ClothSplit split = cloth->split;
+
+  PetscFunctionBegin;
+  PetscCall(PetscFree4(split->implicit, split->implicit_prev, split->kappa, split->implicit_particle));
+  PetscCall(PetscFree2(split->row, split->crossing));
+  PetscCall(PetscFree2(split->prow, split->pspring));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSplitDestroy(Cloth cloth)
 {
   PetscFunctionBegin;
-  if (!*split) PetscFunctionReturn(0);
-  PetscCall(PetscFree4((*split)->implicit, (*split)->implicit_prev, (*split)->kappa, (*split)->implicit_particle));
-  PetscCall(PetscFree2((*split)->row, (*split)->crossing));
-  PetscCall(PetscFree2((*split)->prow, (*split)->pspring));
-  PetscCall(PetscFree(*split));
+  if (!cloth->split) PetscFunctionReturn(0);
+  PetscCall(ClothSplitReset(cloth));
+  PetscCall(PetscFree(cloth->split));
   PetscFunctionReturn(0);
 }
 

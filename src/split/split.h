@@ -49,7 +49,8 @@ typedef struct {
 PETSC_INTERN PetscErrorCode ClothSplitCreate(ClothSplit *);
 PETSC_INTERN PetscErrorCode ClothSplitSetFromOptions(PetscOptionItems *, Cloth);
 PETSC_INTERN PetscErrorCode ClothSplitSetUp(Cloth);
-PETSC_INTERN PetscErrorCode ClothSplitDestroy(ClothSplit *);
+PETSC_INTERN PetscErrorCode ClothSplitReset(Cloth);
+PETSC_INTERN PetscErrorCode ClothSplitDestroy(Cloth);
 PETSC_INTERN PetscErrorCode ClothSplitAll(Cloth, PetscBool);
 PETSC_INTERN PetscErrorCode ClothSplitNumberRows(Cloth);
 PETSC_INTERN PetscErrorCode ClothFamilyStiffness(Cloth, PetscReal[], PetscReal[]);

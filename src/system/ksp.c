@@ -55,12 +55,13 @@ PetscErrorCode ClothSystemSetUp(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothSystemDestroy(ClothSystem *system)
+/* What was made for the rows a rank holds: the matrix, its vectors, the fallback's and the local
+   solves' KSPs (a repartition, cloth/balance.c). The step's own KSP and the stiff one stay, the
+   objects a user holds: the next matrix resets them (ClothSystemSetOperators); so do the options
+   and what the policy remembers. */
+PetscErrorCode ClothSystemReset(ClothSystem s)
 {
-  ClothSystem s = *system;
-
   PetscFunctionBegin;
-  if (!s) PetscFunctionReturn(0);
   PetscCall(PetscFree(s->aij_pos));
   PetscCall(PetscFree(s->blk_ptr));
   PetscCall(PetscFree3(s->blk_col, s->slot, s->blk_val));
@@ -68,15 +69,24 @@ PetscErrorCode ClothSystemDestroy(ClothSystem *system)
   PetscCall(VecDestroy(&s->b));
   PetscCall(VecDestroy(&s->dv));
   PetscCall(VecDestroy(&s->r));
-  PetscCall(KSPDestroy(&s->ksp));
   PetscCall(KSPDestroy(&s->fallback_ksp));
-  PetscCall(KSPDestroy(&s->ksp_stiff));
   PetscCall(KSPDestroy(&s->ksp_local));
   PetscCall(KSPDestroy(&s->ksp_cross));
   PetscCall(MatDestroy(&s->A_local));
   PetscCall(MatDestroy(&s->A_cross));
   PetscCall(VecDestroy(&s->b_local));
   PetscCall(VecDestroy(&s->x_local));
+  s->aij_mapped = PETSC_FALSE;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothSystemDestroy(ClothSystem *system)
+{
+  PetscFunctionBegin;
+  if (!*system) PetscFunctionReturn(0);
+  PetscCall(ClothSystemReset(*system));
+  PetscCall(KSPDestroy(&(*system)->ksp)); /* it owns the stagnation watch */
+  PetscCall(KSPDestroy(&(*system)->ksp_stiff));
   PetscCall(PetscFree(*system));
   PetscFunctionReturn(0);
 }

@@ -47,6 +47,9 @@ static PetscErrorCode SolveFallback(Cloth cloth, ClothSolveReport *report)
                  "-hc_fallback_ksp_type %s cannot go on from the failed solve's last iterate: choose an iterative KSP (the default is cg), or -hc_ksp_fallback none",
                  ((PetscObject)cloth->system->fallback_ksp)->type_name);
     }
+  }
+  if (!cloth->system->fallback_noted) {
+    cloth->system->fallback_noted = PETSC_TRUE;
     PetscCall(
       PetscPrintf(PetscObjectComm((PetscObject)cloth),
                   "NOTE: step %" PetscInt_FMT " (t = %g): the linear solve did not converge (%s after %" PetscInt_FMT

@@ -28,6 +28,7 @@ struct _ClothSystem {
   PetscBool       fail_error;     /* -hc_ksp_fail error */
   PetscBool       explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
   PetscBool       fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
+  PetscBool       fallback_noted; /* the run said so, once */
   PetscBool       aij_fill;       /* -hc_aij_fill: refill AIJ values in place */
   PetscBool       local_solve;    /* -hc_subregion_solve local */
   /* the matrix, its vectors and its solvers */
@@ -71,6 +72,7 @@ typedef struct {
 PETSC_INTERN PetscErrorCode ClothSystemCreate(ClothSystem *);
 PETSC_INTERN PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *, Cloth);
 PETSC_INTERN PetscErrorCode ClothSystemSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothSystemReset(ClothSystem);
 PETSC_INTERN PetscErrorCode ClothSystemDestroy(ClothSystem *);
 PETSC_INTERN PetscErrorCode ClothSystemConfigureKSP(Cloth, KSP);
 PETSC_INTERN PetscErrorCode ClothSystemSetOperators(Cloth, KSP, Mat, PetscBool);

@@ -14,7 +14,11 @@ MESHES = REPO / "meshes"
 SCENES = ["drape_25x9", "drape_32x32", "flag", "flag_hem", "hanging", "pendulum", "sphere_drape", "tablecloth"]
 INTEGRATORS = ["explicit", "rk4", "implicit", "hybrid"]
 STEPS = 100
-SOLVER = ["-hc_solver", "ksp"]
+# what was the default when the references were made and is a choice now: the step's own KSP every
+# step (the solver policy, issue 14), and the partition by particles only (the partition weighed by
+# the implicit rows, issue 15, moves flag_hem's hem between the ranks: SOR is block Jacobi across
+# them, so its trajectory at 2 ranks moves by the solver's tolerance, 4e-9)
+SOLVER = ["-hc_solver", "ksp", "-hc_partition_weights", "none"]
 
 
 def scene(name):
