@@ -51,6 +51,7 @@ def main():
     p.add_argument("--partitions", default="metis,ptscotch,grid")
     p.add_argument("--repeats", type=int, default=1, help="runs of each configuration; the median is kept")
     p.add_argument("--compare", type=Path, help="another executable to run beside this build (e.g. an older one), with its library beside it")
+    p.add_argument("--compare-label", help="what the compared executable is, for the table's note (default: its path)")
     p.add_argument("--compare-partitions", default="metis", help="the partitions to run it with (default metis, which every build has)")
     p.add_argument("--out", type=Path, default=REPO / "docs" / "setup.md")
     a = p.parse_args()
@@ -67,7 +68,7 @@ def main():
              "over the smallest rank's in the last step. Issue 15's targets are memory per rank at 2 ranks at most 0.6 of the 1-rank run,",
              "rank 0 within 1.2 of the others, and 4M particles running on 2 ranks.", ""]
     if a.compare:
-        lines += [f"`compared` is `{a.compare}`, run with the same arguments.", ""]
+        lines += [f"`compared` is {a.compare_label or f'`{a.compare}`'}, run with the same arguments.", ""]
     lines += ["| N | particles | build | ranks | partition | peak MB (largest rank) | peak MB (smallest) | largest / smallest | largest / 1 rank | set-up s | partition s | edge cut | load imbalance | rows max/min |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as tmp:
