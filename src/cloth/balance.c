@@ -25,9 +25,9 @@
 /* The owned particles the split made implicit (flag[]), and the largest rank's count over the mean */
 static PetscErrorCode ImplicitParticles(Cloth cloth, PetscInt flag[], PetscReal *imbalance)
 {
-  MPI_Comm       comm = PetscObjectComm((PetscObject)cloth);
-  const PetscInt nl   = cloth->nlocal;
-  PetscInt       count[2], all[2];
+  MPI_Comm       comm  = PetscObjectComm((PetscObject)cloth);
+  const PetscInt nl    = cloth->nlocal;
+  PetscInt       count = 0, total, most;
   PetscMPIInt    size;
 
   PetscFunctionBegin;
@@ -42,12 +42,10 @@ static PetscErrorCode ImplicitParticles(Cloth cloth, PetscInt flag[], PetscReal 
 
         if (l < nl && !cloth->pinned[l]) flag[l] = 1;
       }
-  count[0] = 0;
-  for (PetscInt l = 0; l < nl; l++) count[0] += flag[l];
-  count[1] = -count[0];
-  PetscCallMPI(MPIU_Allreduce(count, all, 2, MPIU_INT, MPI_SUM, comm));
-  PetscCallMPI(MPIU_Allreduce(&count[0], &count[1], 1, MPIU_INT, MPI_MAX, comm));
-  *imbalance = all[0] ? (PetscReal)count[1] * size / all[0] : 0;
+  for (PetscInt l = 0; l < nl; l++) count += flag[l];
+  PetscCallMPI(MPIU_Allreduce(&count, &total, 1, MPIU_INT, MPI_SUM, comm));
+  PetscCallMPI(MPIU_Allreduce(&count, &most, 1, MPIU_INT, MPI_MAX, comm));
+  *imbalance = total ? (PetscReal)most * size / total : 0;
   /* as ClothSplitSetUp left them: the first step splits as if this never ran */
   PetscCall(PetscArrayzero(cloth->split->implicit, cloth->springs.n));
   PetscCall(PetscArrayzero(cloth->split->kappa, nl));

@@ -75,7 +75,7 @@ static PetscErrorCode WriteMesh(Cloth cloth)
 {
   const ClothMesh *mesh = &cloth->mesh;
   const hsize_t    np = mesh->np_global, ns = mesh->ns_global, nf = mesh->nfaces_global, p0 = mesh->p0, s0 = mesh->s0, f0 = mesh->f0;
-  PetscInt        *pinned, *family, npinned = 0, pin0 = 0;
+  PetscInt        *pinned, *family, npinned = 0, pin0;
   hid_t            group;
 
   PetscFunctionBegin;
@@ -83,8 +83,8 @@ static PetscErrorCode WriteMesh(Cloth cloth)
   for (PetscInt k = 0; k < mesh->np; k++)
     if (mesh->pinned[k]) pinned[npinned++] = mesh->p0 + k;
   for (PetscInt k = 0; k < mesh->ns; k++) family[k] = mesh->family[k];
-  PetscCallMPI(MPI_Exscan(&npinned, &pin0, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
-  if (!mesh->p0) pin0 = 0; /* MPI_Exscan leaves rank 0's undefined */
+  PetscCallMPI(MPI_Scan(&npinned, &pin0, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  pin0 -= npinned; /* the pins of the blocks before this one */
   group = H5Gcreate2(cloth->out->file, "mesh", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   OUTCHECK(group, "create /mesh");
   PetscCall(WriteBlockDataset(cloth, group, "rest_position", H5T_NATIVE_DOUBLE, np, 3, p0, mesh->np, mesh->X));

@@ -101,7 +101,7 @@ static PetscErrorCode ReceiveFaces(Cloth cloth, const EndInfo *corner)
   PetscMPIInt     *dest;
 
   PetscFunctionBegin;
-  PetscCall(PetscMalloc2(4 * mesh->nfaces * fs + 1, &items, 4 * mesh->nfaces + 1, &dest));
+  PetscCall(PetscMalloc2(fs * fs * mesh->nfaces + 1, &items, fs * mesh->nfaces + 1, &dest)); /* at most a copy per corner */
   for (PetscInt f = 0; f < mesh->nfaces; f++) {
     const EndInfo *c = &corner[fs * f];
 
