@@ -104,15 +104,17 @@ def test_a_non_finite_initial_state_is_refused(tmp_path, ranks):
         "        x[0] = np.nan\n"
         "try:\n"
         "    c.step()\n"
+        "    result = 'NO ERROR'\n"
         "except Exception as e:\n"
-        "    print(f'ERROR {e}', flush=True)  # one write: the ranks' lines must not interleave\n"
-        "else:\n"
-        "    print('NO ERROR', flush=True)\n"
+        "    result = f'ERROR {e}'\n"
+        "# a file per rank: mpiexec may interleave the ranks' stdout within a line\n"
+        "open(f'result{MPI.COMM_WORLD.rank}.txt', 'w').write(result)\n"
         "c.destroy()\n")
     proc = subprocess.run(["mpiexec", "-n", str(ranks), str(runs.PYTHON), str(script)], cwd=tmp_path, capture_output=True, text=True,
                           timeout=runs.TIMEOUT, env=runs.environment())
-    lines = [line for line in proc.stdout.splitlines() if line.startswith(("ERROR", "NO ERROR"))]
-    assert len(lines) == ranks and all("The initial state is not finite: 1 particles" in line for line in lines), proc.stdout + proc.stderr
+    results = [(tmp_path / f"result{rank}.txt").read_text() for rank in range(ranks)]
+    assert all(result.startswith("ERROR") and "The initial state is not finite: 1 particles" in result for result in results), \
+        "\n".join(results) + proc.stdout + proc.stderr
 
 
 # (id, arguments, what the message must name)
