@@ -96,3 +96,18 @@ def test_patterns_agree_on_two_ranks(tmp_path):
     err = np.abs(xs["superset"] - xs["exact"]).max() / np.abs(xs["exact"]).max()
     assert err <= 1e-12, f"{err:.3e} from the exact pattern's positions"
     assert counts["superset"] < counts["exact"] / 3, counts
+
+
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_parallel_matrix_from_arrays_agrees_with_set_values(tmp_path, ranks):
+    """2 and 3 ranks: the parallel AIJ matrix made from the pattern's split arrays (aijfill.c, the
+    off-diagonal blocks by global column) gives what MatSetValuesBlocked into a preallocated matrix
+    gives, on a hybrid cloth whose pattern changes"""
+    args = ["-options_file_yaml", str(MESHES / "hanging.yaml"), "-hc_steps", "60", "-hc_system_pattern", "exact"]
+    xs = {}
+    for fill in ("true", "false"):
+        (tmp_path / fill).mkdir()
+        count, xs[fill] = preallocations(tmp_path / fill, args + ["-hc_aij_fill", fill], ranks=ranks)
+        assert count > 10, "the scene should make several matrices"
+    err = np.abs(xs["true"] - xs["false"]).max() / np.abs(xs["false"]).max()
+    assert err <= 1e-12, f"{err:.3e} from the MatSetValuesBlocked matrix's positions"

@@ -89,8 +89,8 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatSetBlockSize(cloth->system->A, 3));
   PetscCall(MatSetType(cloth->system->A, MATAIJ));
   PetscCall(MatSetFromOptions(cloth->system->A));
-  PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->A, &aij, MATSEQAIJ, ""));
-  if (aij && cloth->system->aij_fill) PetscCall(ClothAIJCreateSeq(cloth)); /* the pattern's arrays at once (aijfill.c) */
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->A, &aij, MATSEQAIJ, MATMPIAIJ, ""));
+  if (aij && cloth->system->aij_fill) PetscCall(ClothAIJCreate(cloth)); /* the pattern's arrays at once (aijfill.c) */
   else PetscCall(MatXAIJSetPreallocation(cloth->system->A, 3, dnnz, onnz, dnnzu, onnzu));
   /* inode AIJ MatMult is much slower on these 3x3 blocks (DESIGN.md); -mat_no_inode false restores it */
   PetscCall(PetscOptionsHasName(NULL, NULL, "-mat_no_inode", &inode_set));
