@@ -9,16 +9,18 @@ times: the table gives the median run (by time per step) and the spread of the t
 the ClothSetUp event, memory the largest rank's peak resident size (-memory_view).
 Writes docs/scaling.csv, docs/scaling.png and docs/scaling.md.
 """
-import re
 import argparse
 import csv
+import os
+import re
+import subprocess
 import statistics
 import sys
 import tempfile
 from pathlib import Path
 
 import h5py
-from hycloth import runs
+from hycloth import runs, scaling_model
 
 REPO = Path(__file__).resolve().parent.parent
 DOCS = REPO / "docs"
@@ -51,6 +53,14 @@ def run_once(n, ranks, method, steps, work, extra=()):
                "memory_mb": most / 2**20, "memory_min_mb": least / 2**20}
     for e in EVENTS + ["ClothStep"]:  # the stage "Cloth steps": every step but the first; the slowest rank
         row[e] = result.log_view.time(e, "Cloth steps") / (steps - 1)
+    # the model's inputs (hycloth.scaling_model): the partition's largest rank, and what a rank
+    # communicates per step; PETSc counts a message (and its bytes) at its sender and receiver
+    summary = result.log_view.events("Cloth steps")["summary"]
+    row.update(rows_mean=float(s["implicit_particles"][1:].mean() / ranks), rows_max=float(s["implicit_rows_max"][1:].mean()),
+               particles_max=n * n / ranks * row["load_imbalance"],
+               sends=max(r["numMessages"] for r in summary) / 2 / (steps - 1),
+               bytes=max(r["messageLength"] for r in summary) / 2 / (steps - 1),
+               reductions=max(r["numReductions"] for r in summary) / (steps - 1))
     out.unlink()
     return row
 
@@ -64,6 +74,105 @@ def run(n, ranks, method, steps, work, repeats, extra=()):
           f"set-up {row['setup_seconds']:.2f} s, {row['memory_mb']:.0f} MB, implicit {100 * row['implicit_fraction']:.1f}%, "
           f"KSP {row['ksp_iterations']:.1f}", flush=True)
     return row
+
+
+# Latency and bandwidth between 2 ranks here, and one all-reduce's: the model's network on this machine
+PINGPONG = """
+import sys, time
+import numpy as np
+from mpi4py import MPI
+comm = MPI.COMM_WORLD
+other = 1 - comm.rank
+
+def half_round_trip(nbytes, reps):
+    buf = np.zeros(max(nbytes // 8, 1))
+    comm.Barrier()
+    t = time.perf_counter()
+    for _ in range(reps):
+        if comm.rank == 0:
+            comm.Send(buf, dest=other); comm.Recv(buf, source=other)
+        else:
+            comm.Recv(buf, source=other); comm.Send(buf, dest=other)
+    return (time.perf_counter() - t) / (2 * reps)
+
+small, large = half_round_trip(8, 20000), half_round_trip(1 << 22, 50)
+x, y = np.ones(1), np.zeros(1)
+comm.Barrier()
+t = time.perf_counter()
+for _ in range(20000):
+    comm.Allreduce(x, y)
+reduce = (time.perf_counter() - t) / 20000
+if comm.rank == 0:
+    print(small, (1 << 22) / (large - small), reduce)
+"""
+
+
+def measure_network(work):
+    script = work / "pingpong.py"
+    script.write_text(PINGPONG)
+    out = subprocess.run(["mpiexec", "-n", "2", str(runs.PYTHON), str(script)], capture_output=True, text=True, check=True,
+                              env=runs.environment(), timeout=600).stdout.split()
+    alpha, beta, reduce = map(float, out)
+    return scaling_model.Network(f"this machine (measured: {1e6 * alpha:.2f} us latency, {beta / 1e9:.1f} GB/s, "
+                                 f"{1e6 * reduce:.2f} us per all-reduce of 2 ranks)", alpha, beta, reduce)
+
+
+def costs_of(row):
+    return scaling_model.calibrate(row["ClothStep"], row["ClothAssembly"], row["ClothSolve"], row["particles"], row["rows_mean"],
+                                   row["ksp_iterations"])
+
+
+def traffic_of(row):
+    return scaling_model.Traffic(row["sends"], row["bytes"], row["reductions"])
+
+
+def model_check(rows, network, cores):
+    """Each measured run on more than one rank beside the model's prediction from the 1-rank run
+    of its method and size (for weak scaling: the 1-rank run of its method), its partition and
+    its message counts"""
+    lines = ["| study | method | grid | ranks | measured s/step | model s/step | model / measured | model's communication |", "|---" * 8 + "|"]
+    for r in rows:
+        if r["ranks"] == 1 or r["study"] not in ("strong", "weak"):
+            continue
+        base = next(b for b in rows if b["ranks"] == 1 and b["method"] == r["method"] and b["study"] == r["study"]
+                    and (r["study"] == "weak" or b["grid"] == r["grid"]))
+        total, comm = scaling_model.predict(costs_of(base), r["ranks"], r["particles_max"], r["rows_max"], r["ksp_iterations"],
+                                            traffic_of(r), network, cores)
+        oversubscribed = " (oversubscribed)" if r["ranks"] > cores else ""
+        lines.append(f"| {r['study']} | {r['method']} | {r['grid']}x{r['grid']} | {r['ranks']}{oversubscribed} | {r['ClothStep']:.4f} | "
+                     f"{total:.4f} | {total / r['ClothStep']:.2f} | {100 * comm / total:.1f}% |")
+    return "\n".join(lines)
+
+
+PROJECTED_RANKS = [1, 4, 16, 64, 256, 1024]
+
+
+def projection(rows, network, particles):
+    """Strong scaling of `particles` and weak scaling at particles / 1024 per rank, to 1024 ranks,
+    on `network`: the per-particle costs of the largest 1-rank strong run of each method, its
+    message counts from the largest run on the most ranks, scaled by the geometry of the parts;
+    the imbalance of particles and implicit rows as measured there"""
+    lines = ["| study | method | particles | ranks | particles per rank | model s/step | efficiency | communication |", "|---" * 8 + "|"]
+    for study in ("strong", "weak"):
+        for method in METHODS:
+            strong = [r for r in rows if r["study"] == "strong" and r["method"] == method]
+            grid = max(r["grid"] for r in strong)
+            base = next(r for r in strong if r["grid"] == grid and r["ranks"] == 1)
+            far = max((r for r in strong if r["grid"] == grid), key=lambda r: r["ranks"])
+            costs = costs_of(base)
+            imbalance_n, imbalance_r = far["load_imbalance"], far["rows_max"] / far["rows_mean"]
+            rows_fraction = base["rows_mean"] / base["particles"]
+            first = None
+            for ranks in PROJECTED_RANKS:
+                n = particles if study == "strong" else particles / PROJECTED_RANKS[-1] * ranks
+                traffic = scaling_model.project_traffic(traffic_of(far), far["particles"], far["ranks"], n, ranks)
+                total, comm = scaling_model.predict(costs, ranks, n / ranks * (imbalance_n if ranks > 1 else 1),
+                                                    n / ranks * rows_fraction * (imbalance_r if ranks > 1 else 1), base["ksp_iterations"],
+                                                    traffic, network)
+                first = first or total
+                eff = first / (ranks * total) if study == "strong" else first / total
+                lines.append(f"| {study} | {method} | {n:.3g} | {ranks} | {n / ranks:.3g} | {total:.4g} | {eff:.2f} | {100 * comm / total:.1f}% |")
+    return "\n".join(lines)
 
 
 def plot(rows, path):
@@ -100,7 +209,7 @@ def plot(rows, path):
     fig.savefig(path, dpi=110)
 
 
-def write_markdown(rows, path, args):
+def write_markdown(rows, path, args, network):
     def table(kind, grid=None):
         lines = ["| method | grid | particles | ranks | s/step | spread | efficiency | set-up s | peak MB per rank (max) | memory / 1 rank | "
                  "implicit | rows max/min | KSP its | edge cut | imbalance | " + " | ".join(e.replace("Cloth", "") for e in EVENTS) + " |",
@@ -171,6 +280,70 @@ other step); docs/distributed.md.
 
 {balance()}
 
+## A performance model, and where it says the code goes
+
+`python/hycloth/scaling_model.py` models the slowest rank's step as compute plus communication:
+
+    T(P) = c_particle n_max + (c_assembly + c_sweep its) r_max + sends alpha + bytes / beta + reductions alpha_reduce ceil(log2 P)
+
+- **Compute.** c_particle is the seconds per particle and step of everything but the matrix
+  (forces, criterion, subregions, output, the update); c_assembly per implicit row; c_sweep per
+  implicit row and KSP iteration. All three come from the 1-rank run of the same method and size,
+  where nothing is communicated. n_max and r_max are the largest rank's particles and implicit
+  rows, from the partition. With more ranks than cores, the compute is multiplied by ranks /
+  cores, since the ranks time-share the cores.
+- **Communication.** sends and bytes are what one rank sends per step (the ghost exchanges and
+  the MatMult's scatters), and reductions the all-reduces per step. These are the counts PETSc's
+  log records for that run, not times. alpha and beta are the latency and bandwidth between two
+  ranks; alpha_reduce is one stage of an all-reduce.
+
+**The check.** For each measured run on more than one rank, the model's time from its method's
+1-rank run, on this machine's network, is compared with the measured time. The network is
+{network.name}. The time is `ClothStep` per step on the slowest rank (stage "Cloth steps").
+
+{model_check(rows, network, os.cpu_count())}
+
+What the model leaves out shows as the gap between the two columns:
+- the cores' shared memory bandwidth: two ranks on this machine's two cores each run slower per
+  particle than one rank alone;
+- the waiting of a rank that finished early (the model takes the slowest rank's work, not its
+  wait);
+- noise, which this machine has plenty of.
+
+**The projection** to {PROJECTED_RANKS[-1]} ranks for 10^8 particles, on {scaling_model.CLUSTER.name}:
+- strong scaling of 10^8 particles, and weak scaling at 10^8 / {PROJECTED_RANKS[-1]} per rank;
+- the per-particle and per-row costs are the largest 1-rank strong run's, that is, one core of
+  this machine per rank;
+- the message counts are the largest cloth's run on the most ranks, scaled by the parts'
+  geometry: bytes with the largest part's cut boundary, up to 4 sqrt(n / P) particles for an
+  inner part of a near-square grid of parts, and messages with its neighbours, up to 8;
+- the implicit fraction, the particles' and rows' imbalance, and the KSP iterations are as
+  measured there.
+
+Efficiency is the model's 1-rank time over (ranks x time) for strong scaling, and the 1-rank time
+over the time for weak scaling. The 1-rank line of the strong study is what one core would take
+if it could hold 10^8 particles; it does not fit in memory, and is the model's base only.
+
+{projection(rows, network, 1e8)}
+
+Assumptions, beyond the calibration:
+- **The cores.** Every rank computes at this machine's 1-rank rate. A full cluster node shares
+  its memory bandwidth among its cores as this machine does; the model check above shows how
+  much that costs here.
+- **The iterations.** They do not grow with the rank count. SOR across ranks is block Jacobi,
+  and with these nearly diagonal rows (h^2 k / m small, 4 to 5 iterations) the blocks barely
+  matter: the measured iterations are the same at 1, 2 and 4 ranks.
+- **Contention.** Messages do not contend in the network.
+- **Reductions.** An all-reduce costs ceil(log2 P) stages of alpha_reduce.
+
+Under those assumptions:
+- the reductions' latency is what grows with the rank count;
+- at 10^8 / 1024 particles per rank, a step is still tens of milliseconds of compute, against
+  microseconds of messages, so the model sees no wall before 1024 ranks.
+
+What the model cannot see would come first: load imbalance, which grows as the implicit set
+moves (`-hc_rebalance` keeps it within its threshold), and the iterations of a stiffer solve.
+
 How subregions that cross ranks are solved: in the default `-hc_subregion_solve global` every
 implicit row is in one parallel KSP; PETSc's SOR is then block Jacobi across ranks (SOR inside
 each rank's rows), so the more ranks, the weaker the SOR sweep and the more iterations it needs
@@ -197,6 +370,8 @@ def main():
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        network = measure_network(work)
+        print(f"network: {network.name}", flush=True)
         for method in METHODS:
             for n in args.strong:
                 for ranks in args.ranks:
@@ -213,7 +388,7 @@ def main():
         w.writeheader()
         w.writerows(rows)
     plot(rows, args.out / "scaling.png")
-    write_markdown(rows, args.out / "scaling.md", args)
+    write_markdown(rows, args.out / "scaling.md", args, network)
     print(f"wrote {args.out / 'scaling.csv'}, {args.out / 'scaling.png'}, {args.out / 'scaling.md'}")
 
 
