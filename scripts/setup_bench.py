@@ -22,19 +22,37 @@ def scene(n):
             "-hc_steps", "2", "-hc_output_every", "2", "-hc_ksp_fail", "warn", "-hc_progress", "false", "-memory_view"]
 
 
-def measure(work, exe, n, ranks, partition, repeats):
+def mesh_file(work, n):
+    """The scene's N x N grid, 1 cm apart, as a mesh file of quads (vertices row by row, then faces)"""
+    path = work / f"grid{n}.obj"
+    if not path.exists():
+        with open(path, "w") as f:
+            for j in range(n):
+                f.write("".join(f"v {0.01 * i:.2f} 0 {-0.01 * j:.2f}\n" for i in range(n)))
+            for j in range(n - 1):
+                f.write("".join(f"f {j * n + i + 1} {j * n + i + 2} {(j + 1) * n + i + 2} {(j + 1) * n + i + 1}\n" for i in range(n - 1)))
+    return path
+
+
+def mesh_scene(work, n):
+    return ["-hc_mesh", mesh_file(work, n), "-hc_pin_indices", f"0,{n - 1}", "-hc_dt", "2e-4", "-hc_steps", "2", "-hc_output_every", "2",
+            "-hc_ksp_fail", "warn", "-hc_progress", "false", "-memory_view"]
+
+
+def measure(work, exe, n, ranks, partition, repeats, from_file=False):
     """The median over `repeats` runs of each figure, and the spread of the set-up time."""
     rows = []
     for k in range(repeats):
         out, log = work / f"m{n}_{ranks}_{partition}_{k}.h5", work / f"m{n}_{ranks}_{partition}_{k}.py"
-        args = scene(n) + (["-hc_partition", partition] if ranks > 1 else [])
+        args = (mesh_scene(work, n) if from_file else scene(n)) + (["-hc_partition", partition] if ranks > 1 else [])
         env = {"LD_LIBRARY_PATH": Path(exe).parent} if exe else None  # its own library, not this build's
         result = runs.run(args, ranks, cwd=work, exe=exe, env=env, output=out, log_view=log, timeout=None, check=True)
         total, most, least = map(float, MEMORY.search(result.stdout).groups())
         with h5py.File(out, "r") as f:
             s = f["stats"][()]
             attrs = dict(f.attrs)
-        events = lambda name: result.log_view.time(name, "Main Stage") if exe is None else float("nan")  # an older build may lack them
+        # an older build may lack the events
+        events = lambda name: result.log_view.time(name, "Main Stage") if result.log_view.per_rank(name, "Main Stage") else float("nan")
         rows.append({"most": most / 2**20, "least": least / 2**20, "setup": events("ClothSetUp"), "partition": events("ClothPartition"),
                      "cut": int(attrs["edge_cut"]), "imbalance": float(attrs["load_imbalance"]),
                      "rows": (int(s["implicit_rows_max"][-1]) / max(1, int(s["implicit_rows_min"][-1]))) if "implicit_rows_max" in s.dtype.names else float("nan")})
@@ -53,6 +71,9 @@ def main():
     p.add_argument("--compare", type=Path, help="another executable to run beside this build (e.g. an older one), with its library beside it")
     p.add_argument("--compare-label", help="what the compared executable is, for the table's note (default: its path)")
     p.add_argument("--compare-partitions", default="metis", help="the partitions to run it with (default metis, which every build has)")
+    p.add_argument("--mesh-sizes", default="1000", help="grid sides of the same scene read from a mesh file (default 1000; none: no such table)")
+    p.add_argument("--compare-mesh", type=Path, help="another executable to run beside this build on the mesh files (e.g. the build before the chunked reader)")
+    p.add_argument("--compare-mesh-label", help="what --compare-mesh is, for the table's note")
     p.add_argument("--out", type=Path, default=REPO / "docs" / "setup.md")
     a = p.parse_args()
     sizes = [int(s) for s in a.sizes.split(",")]
@@ -69,8 +90,9 @@ def main():
              "rank 0 within 1.2 of the others, and 4M particles running on 2 ranks.", ""]
     if a.compare:
         lines += [f"`compared` is {a.compare_label or f'`{a.compare}`'}, run with the same arguments.", ""]
-    lines += ["| N | particles | build | ranks | partition | peak MB (largest rank) | peak MB (smallest) | largest / smallest | largest / 1 rank | set-up s | partition s | edge cut | load imbalance | rows max/min |",
+    header = ["| N | particles | build | ranks | partition | peak MB (largest rank) | peak MB (smallest) | largest / smallest | largest / 1 rank | set-up s | partition s | edge cut | load imbalance | rows max/min |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += header
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for n in sizes:
@@ -89,6 +111,27 @@ def main():
                                 f"{r['most'] / r['least']:.2f} | {ratio} | {setup} | {part} | {r['cut']} | {r['imbalance']:.3f} | {rows} |")
                         lines.append(line)
                         print(line, flush=True)
+        mesh_sizes = [] if a.mesh_sizes == "none" else [int(x) for x in a.mesh_sizes.split(",")]
+        if mesh_sizes:
+            lines += ["", "## The same scene from a mesh file", "",
+                      "The N x N grid written as a mesh file of quads (`-hc_mesh`, its two top corners pinned), every other figure as above;",
+                      "METIS on more than one rank. Every rank reads its own chunk of the file (docs/distributed.md)."
+                      + (f" `compared` is {a.compare_mesh_label or f'`{a.compare_mesh}`'}." if a.compare_mesh else ""), "",
+                      *header]
+        for n in mesh_sizes:
+            for label, exe in [("this build", None)] + ([("compared", a.compare_mesh)] if a.compare_mesh else []):
+                one = None
+                for ranks in ranks_list:
+                    r = measure(work, exe, n, ranks, "metis" if ranks > 1 else "-", a.repeats, from_file=True)
+                    one = r["most"] if ranks == 1 else one
+                    setup = f"{r['setup']:.2f}" if r["setup"] == r["setup"] else "-"
+                    part = f"{r['partition']:.3f}" if r["partition"] == r["partition"] else "-"
+                    rows = f"{r['rows']:.2f}" if r["rows"] == r["rows"] else "-"
+                    line = (f"| {n} | {n * n} | {label} | {ranks}{' (oversubscribed)' if ranks > 2 else ''} | {'metis' if ranks > 1 else '-'} | "
+                            f"{r['most']:.0f} | {r['least']:.0f} | {r['most'] / r['least']:.2f} | {r['most'] / one:.2f} | {setup} | {part} | "
+                            f"{r['cut']} | {r['imbalance']:.3f} | {rows} |")
+                    lines.append(line)
+                    print(line, flush=True)
     a.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {a.out}")
 

@@ -13,7 +13,7 @@
 /* The cloth in input numbering as a mesh source builds it, and as the output file's /mesh shows
    it: this rank's block of it, particles p0 .. p0 + np - 1 of np_global, springs s0 .. s0 + ns - 1
    of ns_global and faces f0 .. f0 + nfaces - 1 of nfaces_global (PetscSplitOwnership's blocks in
-   rank order, model/block.c). The grid builds its block directly; a mesh file and the caller's
+   rank order, model/block.c). The grid and a mesh file build their blocks directly; the caller's
    arrays are whole on every rank (p0 = 0, np = np_global) until ClothMeshKeepBlock cuts them, before
    the partition. Spring ends and face corners are input indices. */
 typedef struct {

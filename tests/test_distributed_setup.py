@@ -72,6 +72,27 @@ def test_no_rank_allocates_the_whole_cloth(tmp_path):
         assert most < 1.1 * least, f"{ranks} ranks: peaks {most:.3g} and {least:.3g} bytes"
 
 
+def quad_grid_obj(path, n):
+    """An n x n grid of quads as a mesh file: vertices row by row, then the faces"""
+    lines = [f"v {i * 0.01:.4f} 0 {-j * 0.01:.4f}" for j in range(n) for i in range(n)]
+    lines += [f"f {j * n + i + 1} {j * n + i + 2} {(j + 1) * n + i + 2} {(j + 1) * n + i + 1}" for j in range(n - 1) for i in range(n - 1)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_no_rank_reads_the_whole_mesh_file(tmp_path):
+    # every rank reads its chunk of the file and keeps its block of the mesh (src/model/obj_read.c);
+    # before, every rank read the whole file and built the whole mesh before cutting it to its block
+    mesh = quad_grid_obj(tmp_path / "grid.obj", 300)
+    args = ["-hc_mesh", mesh, "-hc_integrator", "explicit", "-hc_dt", "1e-5", "-hc_steps", "1", "-hc_output", "none",
+            "-malloc_debug", "-memory_view"]
+    one, _ = malloc_peaks(run_hycloth(args, 1, tmp_path))
+    for ranks in (2, 3):
+        most, least = malloc_peaks(run_hycloth(args, ranks, tmp_path))
+        assert most < (1 / ranks + 0.06) * one, f"{ranks} ranks: a rank allocated {most / one:.2f} of one rank's peak"
+        assert most < 1.1 * least, f"{ranks} ranks: peaks {most:.3g} and {least:.3g} bytes"
+
+
 def owners(f, step):
     return f[f"steps/{step}/rank"][()]
 

@@ -209,3 +209,26 @@ def test_fuzzed_mesh_bytes(tmp_path, data):
     path = tmp_path / "mesh.obj"
     path.write_bytes(data)
     run_case(tmp_path, ["-hc_mesh", path])
+
+
+def verdict(tmp_path, args, ranks):
+    """(exit status, the error's first message line) of a run, or (0, /mesh's arrays)"""
+    out = tmp_path / f"chunks{ranks}.h5"
+    out.unlink(missing_ok=True)
+    proc = runs.run(BASE + args + ["-hc_output", out], ranks=ranks, cwd=tmp_path, timeout=CASE_TIMEOUT)
+    if proc.returncode:
+        lines = [line.strip() for line in petsc_error_message(proc.text) if line.strip()]
+        return proc.returncode != 0, lines[:1]
+    with h5py.File(out, "r") as f:
+        return False, {name: f["mesh"][name][()].tolist() for name in f["mesh"]}
+
+
+@FUZZ
+@given(text=obj_files)
+def test_fuzzed_mesh_files_read_alike_in_chunks(tmp_path, text):
+    """every rank reads its own chunk of the file (src/model/obj_read.c): at 3 ranks a fuzzed file
+    is refused with the message 1 rank gives, or read into the same /mesh"""
+    path = tmp_path / "mesh.obj"
+    path.write_text(text)
+    one, three = verdict(tmp_path, ["-hc_mesh", path], 1), verdict(tmp_path, ["-hc_mesh", path], 3)
+    assert one == three, f"1 rank: {one}\n3 ranks: {three}\nfile:\n{text}"

@@ -323,7 +323,6 @@ BAD_FILES = [
     ("bad_corner", V3 + "f 1/ 2 3\n", 6, ["'1/'"]),
     ("unknown_keyword", V3 + "f 1 2 3\nl 1 2\n", 7, ["keyword", "'l'"]),
 ]
-TWO_RANK_IDS = {"index_past_end", "duplicate_vertices", "non_manifold_edge", "unknown_keyword"}
 
 
 def has_token(line, word):
@@ -351,9 +350,9 @@ def failing_run(tmp_path, args, ranks=1):
 
 
 def case_params():
-    params = [pytest.param(case, 1, id=f"{case[0]}-1rank") for case in BAD_FILES]
-    params += [pytest.param(case, 2, id=f"{case[0]}-2ranks") for case in BAD_FILES if case[0] in TWO_RANK_IDS]
-    return params
+    # every rank reads its own chunk of the file (src/model/obj_read.c): at 2 and 3 ranks the bad
+    # line, and the lines a check needs, fall in different chunks, and the message must not change
+    return [pytest.param(case, ranks, id=f"{case[0]}-{ranks}rank{'s' if ranks > 1 else ''}") for ranks in (1, 2, 3) for case in BAD_FILES]
 
 
 @pytest.mark.parametrize("case, ranks", case_params())
@@ -364,11 +363,12 @@ def test_bad_file_is_rejected(tmp_path, case, ranks):
     assert_mesh_message(failing_run(tmp_path, ["-hc_mesh", mesh], ranks), mesh, line, words)
 
 
+@pytest.mark.parametrize("ranks", [1, 3])
 @pytest.mark.parametrize("text", ["", HEAD], ids=["no_bytes", "comments_only"])
-def test_empty_file_is_rejected(tmp_path, text):
+def test_empty_file_is_rejected(tmp_path, text, ranks):
     mesh = tmp_path / "empty.obj"
     mesh.write_text(text)
-    assert_mesh_message(failing_run(tmp_path, ["-hc_mesh", mesh]), mesh, None, ["empty"])
+    assert_mesh_message(failing_run(tmp_path, ["-hc_mesh", mesh], ranks), mesh, None, ["empty"])
 
 
 @pytest.mark.parametrize("ranks", [1, 2])

@@ -3,8 +3,9 @@
    the mesh's destructor.
 
    Blocks are PetscSplitOwnership's: rank r holds N / size items, one more where r < N % size,
-   in rank order. The grid builds its block directly; a mesh file is read whole on every rank and
-   cut before the partition, so that after it no rank holds the whole cloth. */
+   in rank order. The grid and a mesh file (obj.c) build their blocks directly; a mesh given
+   through ClothSetParticles is whole on every rank and cut before the partition, so that after
+   it no rank holds the whole cloth. */
 #include "model.h"
 
 /* The block [*start, *start + *n) of N items on this rank: the same on every rank without a word */

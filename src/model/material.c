@@ -8,6 +8,7 @@
    A spring belongs to a region when both its ends do; otherwise it has the cloth's material. A
    heterogeneous cloth, a heavy stiff hem say, is where the paper's criterion splits the cloth. */
 #include "model.h"
+#include "parallel/parallel.h"
 
 PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
@@ -69,6 +70,36 @@ PetscErrorCode ClothRegionsSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   PetscFunctionReturn(0);
 }
 
+typedef struct {
+  PetscInt particle, region;
+} RegionItem;
+
+/* Region `region` to every corner of the faces of group g: the faces' block sends the corners to
+   their particles' blocks. A particle in the groups of several regions takes the last of them. */
+static PetscErrorCode GroupRegion(Cloth cloth, ClothMesh *mesh, PetscInt g, PetscInt region)
+{
+  MPI_Comm     comm = PetscObjectComm((PetscObject)cloth);
+  RegionItem  *send, *got;
+  PetscMPIInt *dest, size;
+  PetscInt     m = 0, n;
+
+  PetscFunctionBegin;
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  PetscCall(PetscMalloc2(mesh->face_size * mesh->nfaces, &send, mesh->face_size * mesh->nfaces, &dest));
+  for (PetscInt f = 0; f < mesh->nfaces; f++)
+    if (mesh->face_group[f] == g)
+      for (PetscInt c = 0; c < mesh->face_size; c++, m++) {
+        send[m].particle = mesh->faces[mesh->face_size * f + c];
+        send[m].region   = region;
+        dest[m]          = ClothBlockOwner(mesh->np_global, size, send[m].particle);
+      }
+  PetscCall(ClothExchange(comm, m, dest, sizeof(RegionItem), send, &n, &got));
+  PetscCall(PetscFree2(send, dest));
+  for (PetscInt k = 0; k < n; k++) mesh->region[got[k].particle - mesh->p0] = got[k].region;
+  PetscCall(PetscFree(got));
+  PetscFunctionReturn(0);
+}
+
 /* Each particle's region (0: none) and its mass scaled, on the particles the mesh holds */
 PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
 {
@@ -81,19 +112,15 @@ PetscErrorCode ClothMeshApplyRegions(Cloth cloth, ClothMesh *mesh)
   for (PetscInt r = 0; r < cloth->mat.nregions; r++) {
     const ClothRegion *region = &cloth->mat.regions[r];
 
-    if (cloth->shape.mesh_file[0]) { /* a mesh file is whole here: its faces give the particles' groups */
+    if (cloth->shape.mesh_file[0]) { /* a mesh file: its faces give the particles' groups (GroupRegion) */
       PetscInt g;
-
-      PetscCheck(mesh->np == mesh->np_global, PETSC_COMM_SELF, PETSC_ERR_PLIB, "The regions of mesh groups need the whole mesh");
 
       for (g = 0; g < mesh->ngroups; g++)
         if (!strcmp(mesh->groups[g], region->group)) break;
       PetscCheck(g < mesh->ngroups, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
                  "-hc_region%" PetscInt_FMT "_group %s: -hc_mesh %s has no such group (it has %" PetscInt_FMT ")", r + 1, region->group, cloth->shape.mesh_file,
                  mesh->ngroups);
-      for (PetscInt f = 0; f < mesh->nfaces; f++)
-        if (mesh->face_group[f] == g)
-          for (PetscInt c = 0; c < mesh->face_size; c++) mesh->region[mesh->faces[mesh->face_size * f + c]] = r + 1;
+      PetscCall(GroupRegion(cloth, mesh, g, r + 1));
     } else { /* the grid's block */
       for (PetscInt k = 0; k < mesh->np; k++) {
         const PetscInt i = (mesh->p0 + k) % cloth->shape.nx, j = (mesh->p0 + k) / cloth->shape.nx;
