@@ -179,3 +179,15 @@ def test_rebalance_every_step_agrees_with_none(tmp_path, scene):
     s = f["stats"][()]
     assert (s["rebalance_seconds"] > 0).sum() >= 6
     np.testing.assert_allclose(f["steps/000012/position"][()], plain["steps/000012/position"][()], rtol=0, atol=1e-7)
+
+
+def test_subregions_per_rank_add_up(tmp_path):
+    # at 2 ranks a subregion has particles on one rank or, crossing, on both: the two ranks' counts
+    # add up to the subregions plus the crossing ones; at 1 rank the one rank has them all
+    args = ["-options_file_yaml", REPO / "meshes" / "hanging.yaml", "-hc_integrator", "hybrid", "-hc_steps", "40", "-hc_output_every", "40"]
+    one, two = run(tmp_path, "one", args, 1)["stats"][()], run(tmp_path, "two", args, 2)["stats"][()]
+    assert one["subregions"].max() > 1
+    np.testing.assert_array_equal(one["subregions_rank_min"], one["subregions"])
+    np.testing.assert_array_equal(one["subregions_rank_max"], one["subregions"])
+    assert two["crossing_subregions"].max() > 0, "the scene should have a subregion across the ranks"
+    np.testing.assert_array_equal(two["subregions_rank_min"] + two["subregions_rank_max"], two["subregions"] + two["crossing_subregions"])

@@ -52,6 +52,8 @@ cdef extern from "hycloth.h" nogil:
         PetscReal solver_estimate
         PetscInt  implicit_rows_min
         PetscInt  implicit_rows_max
+        PetscInt  subregions_rank_min
+        PetscInt  subregions_rank_max
         PetscReal rebalance_seconds
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)

@@ -63,6 +63,8 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.subregions          = report.subregions;
     cloth->stats.largest_subregion   = report.largest_subregion;
     cloth->stats.crossing_subregions = report.crossing_subregions;
+    cloth->stats.subregions_rank_min = report.subregions_rank_min;
+    cloth->stats.subregions_rank_max = report.subregions_rank_max;
     cloth->stats.ksp_iterations      = report.ksp_iterations;
     cloth->stats.ksp_residual        = report.ksp_residual;
     cloth->stats.ksp_reason          = report.ksp_reason;

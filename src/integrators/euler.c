@@ -107,6 +107,8 @@ PetscErrorCode ClothStep_Euler(Cloth cloth, ClothStepReport *report)
     report->subregions          = sub.count;
     report->largest_subregion   = sub.largest;
     report->crossing_subregions = sub.crossing;
+    report->subregions_rank_min = sub.per_rank[0];
+    report->subregions_rank_max = sub.per_rank[1];
   }
   /* every step starts free of contacts, also one with nothing to solve */
   PetscCall(ClothContactReset(cloth));

@@ -27,6 +27,7 @@ typedef struct {
   double newton_residual, wall_seconds, solver_estimate;
   int    implicit_rows_min, implicit_rows_max;
   double rebalance_seconds;
+  int    subregions_rank_min, subregions_rank_max;
 } StatsRow;
 
 struct _ClothOutput {
@@ -157,6 +158,8 @@ static hid_t StatsType(void)
   STATS_FIELD(implicit_rows_min, H5T_NATIVE_INT);
   STATS_FIELD(implicit_rows_max, H5T_NATIVE_INT);
   STATS_FIELD(rebalance_seconds, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(subregions_rank_min, H5T_NATIVE_INT);
+  STATS_FIELD(subregions_rank_max, H5T_NATIVE_INT);
 #undef STATS_FIELD
   return type;
 }
@@ -509,6 +512,8 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->implicit_rows_min   = (int)s->implicit_rows_min;
   row->implicit_rows_max   = (int)s->implicit_rows_max;
   row->rebalance_seconds   = s->rebalance_seconds;
+  row->subregions_rank_min = (int)s->subregions_rank_min;
+  row->subregions_rank_max = (int)s->subregions_rank_max;
   PetscFunctionReturn(0);
 }
 

@@ -44,6 +44,7 @@ typedef struct _ClothSplit *ClothSplit;
 /* What the subregion count found */
 typedef struct {
   PetscInt count, largest, crossing;
+  PetscInt per_rank[2]; /* the fewest and the most with particles on a rank */
 } ClothSubregionReport;
 
 PETSC_INTERN PetscErrorCode ClothSplitCreate(ClothSplit *);

@@ -66,6 +66,20 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, ClothSubregionReport *report)
   for (PetscInt l = 0; l < nl; l++)
     if (cloth->split->implicit_particle[l] && label[l] == cloth->split->row[l]) roots++;
   PetscCallMPI(MPIU_Allreduce(&roots, &report->count, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
+  {
+    /* the subregions with particles here: the distinct labels of this rank's implicit particles */
+    PetscInt n = 0, distinct = 0, mine[2], all[2];
+
+    for (PetscInt l = 0; l < nl; l++)
+      if (cloth->split->implicit_particle[l]) best[n++] = label[l];
+    PetscCall(PetscSortReal(n, best));
+    for (PetscInt k = 0; k < n; k++) distinct += !k || best[k] != best[k - 1];
+    mine[0] = distinct;
+    mine[1] = -distinct;
+    PetscCallMPI(MPIU_Allreduce(mine, all, 2, MPIU_INT, MPI_MAX, PetscObjectComm((PetscObject)cloth)));
+    report->per_rank[0] = -all[1];
+    report->per_rank[1] = all[0];
+  }
 
   /* sizes and crossings, gathered at each component's root row */
   PetscCall(VecCreateMPI(PetscObjectComm((PetscObject)cloth), cloth->split->nrows_local, PETSC_DETERMINE, &size));
