@@ -52,7 +52,7 @@ def measure(work, exe, n, ranks, partition, repeats, from_file=False):
             s = f["stats"][()]
             attrs = dict(f.attrs)
         # an older build may lack the events
-        events = lambda name: result.log_view.time(name, "Main Stage") if result.log_view.per_rank(name, "Main Stage") else float("nan")
+        events = lambda name: result.log_view.time(name, "Main Stage") if result.log_view.per_rank(name, "Main Stage", "time") else float("nan")
         rows.append({"most": most / 2**20, "least": least / 2**20, "setup": events("ClothSetUp"), "partition": events("ClothPartition"),
                      "cut": int(attrs["edge_cut"]), "imbalance": float(attrs["load_imbalance"]),
                      "rows": (int(s["implicit_rows_max"][-1]) / max(1, int(s["implicit_rows_min"][-1]))) if "implicit_rows_max" in s.dtype.names else float("nan")})

@@ -68,14 +68,6 @@ typedef struct {
   PetscInt  index, line, halo; /* halo: sent from the next slab, for the pairs across the border */
 } SlabItem;
 
-static int CompareSlabItems(const void *a, const void *b)
-{
-  const SlabItem *p = (const SlabItem *)a, *q = (const SlabItem *)b;
-
-  if (p->proj != q->proj) return p->proj < q->proj ? -1 : 1;
-  return p->index < q->index ? -1 : p->index > q->index;
-}
-
 /* No two vertices closer than rtol x the bounding-box diagonal. The vertices are sorted along a
    direction no grid lines up with, so that the vertices near one another are near in the order
    too and only a few neighbours in it need a look; across ranks the order is cut into slabs, one
@@ -83,8 +75,9 @@ static int CompareSlabItems(const void *a, const void *b)
 static PetscErrorCode CheckDuplicates(ObjFile *obj, PetscReal rtol)
 {
   const PetscReal d[3] = {0.8164965809, 0.4622501635, 0.3459981844};
-  PetscReal       box[6], diag, tol, window, range[2], width;
+  PetscReal       box[6], diag, tol, window, range[2], width, *proj;
   SlabItem       *send, *items;
+  PetscInt       *perm;
   PetscMPIInt    *dest;
   PetscInt        nsend = 0, n, cap = 2 * obj->nv + 1;
 
@@ -137,12 +130,19 @@ static PetscErrorCode CheckDuplicates(ObjFile *obj, PetscReal rtol)
   }
   PetscCall(ClothExchange(obj->comm, nsend, dest, sizeof(SlabItem), send, &n, &items));
   PetscCall(PetscFree2(send, dest));
-  /* a slab's own vertices all project below the halo's, so they come first */
-  qsort(items, (size_t)n, sizeof(SlabItem), CompareSlabItems);
+  /* sorted by projection through a permutation; a slab's own vertices all project below the
+     halo's, so they come first */
+  PetscCall(PetscMalloc2(n, &proj, n, &perm));
+  for (PetscInt k = 0; k < n; k++) {
+    proj[k] = items[k].proj;
+    perm[k] = k;
+  }
+  PetscCall(PetscSortRealWithArrayInt(n, proj, perm));
   for (PetscInt i = 0; i < n && !ObjFailed(obj); i++) {
-    if (items[i].halo) continue;
-    for (PetscInt j = i + 1; j < n && items[j].proj - items[i].proj <= window && !ObjFailed(obj); j++) {
-      const SlabItem *p = items[i].index < items[j].index ? &items[i] : &items[j], *q = p == &items[i] ? &items[j] : &items[i];
+    if (items[perm[i]].halo) continue;
+    for (PetscInt j = i + 1; j < n && proj[j] - proj[i] <= window && !ObjFailed(obj); j++) {
+      const SlabItem *u = &items[perm[i]], *w = &items[perm[j]];
+      const SlabItem *p = u->index < w->index ? u : w, *q = p == u ? w : u;
       const PetscReal dist = ObjDistance(p->x, q->x);
 
       if (dist > tol) continue;
@@ -152,6 +152,7 @@ static PetscErrorCode CheckDuplicates(ObjFile *obj, PetscReal rtol)
                         obj->path, q->line, q->index + 1, (double)dist, p->index + 1, p->line, (double)rtol, (double)diag));
     }
   }
+  PetscCall(PetscFree2(proj, perm));
   PetscCall(PetscFree(items));
   PetscCall(ObjRaise(obj));
   PetscFunctionReturn(0);

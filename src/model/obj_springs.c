@@ -23,30 +23,23 @@ typedef struct {
   PetscInt index, a, b, family;
 } Spring;
 
-static int CompareFaceEdges(const void *x, const void *y)
+/* by ends only: the sort is stable, and the edges arrive in face order (the blocks in rank order,
+   each block's faces in order), so equal ends stay in the order of their faces */
+static int CompareFaceEdges(const void *x, const void *y, void *ctx)
 {
   const FaceEdge *e = (const FaceEdge *)x, *g = (const FaceEdge *)y;
 
   if (e->a != g->a) return e->a < g->a ? -1 : 1;
-  if (e->b != g->b) return e->b < g->b ? -1 : 1;
-  if (e->face != g->face) return e->face < g->face ? -1 : 1;
-  return e->k < g->k ? -1 : e->k > g->k;
+  return e->b < g->b ? -1 : e->b > g->b;
 }
 
-static int ComparePairs(const void *x, const void *y)
+static int ComparePairs(const void *x, const void *y, void *ctx)
 {
   const Pair *p = (const Pair *)x, *q = (const Pair *)y;
 
   if (p->a != q->a) return p->a < q->a ? -1 : 1;
   if (p->b != q->b) return p->b < q->b ? -1 : 1;
   return p->family < q->family ? -1 : p->family > q->family;
-}
-
-static int CompareSprings(const void *x, const void *y)
-{
-  const Spring *p = (const Spring *)x, *q = (const Spring *)y;
-
-  return p->index < q->index ? -1 : p->index > q->index;
 }
 
 /* The neighbour of corner w along the face's boundary that is not the other end of edge e */
@@ -123,7 +116,7 @@ static PetscErrorCode EdgeSprings(ObjFile *obj, PairList *list)
   }
   PetscCall(ClothExchange(obj->comm, nsend, dest, sizeof(FaceEdge), send, &nfe, &fe));
   PetscCall(PetscFree2(send, dest));
-  qsort(fe, (size_t)nfe, sizeof(FaceEdge), CompareFaceEdges);
+  if (nfe > 1) PetscCall(PetscTimSort(nfe, fe, sizeof(FaceEdge), CompareFaceEdges, NULL)); /* PETSc 3.18's crashes on an empty array */
   for (PetscInt g0 = 0, g1; g0 < nfe && !ObjFailed(obj); g0 = g1) {
     const PetscInt a = fe[g0].a, b = fe[g0].b;
 
@@ -174,7 +167,7 @@ PetscErrorCode ObjBuildSprings(ObjFile *obj, ClothMesh *mesh)
   PetscCall(PetscFree(list.dest));
   PetscCall(ierr);
   /* each pair once, its first family kept */
-  qsort(pairs, (size_t)npairs, sizeof(Pair), ComparePairs);
+  if (npairs > 1) PetscCall(PetscTimSort(npairs, pairs, sizeof(Pair), ComparePairs, NULL));
   for (PetscInt k = 0; k < npairs; k++)
     if (!nkept || pairs[k].a != pairs[nkept - 1].a || pairs[k].b != pairs[nkept - 1].b) pairs[nkept++] = pairs[k];
   for (PetscInt k = 0; k < nkept; k++) count[pairs[k].family]++;
@@ -197,14 +190,16 @@ PetscErrorCode ObjBuildSprings(ObjFile *obj, ClothMesh *mesh)
   PetscCall(PetscFree(pairs));
   PetscCall(ClothExchange(obj->comm, nkept, dest, sizeof(Spring), send, &n, &got));
   PetscCall(PetscFree2(send, dest));
-  qsort(got, (size_t)n, sizeof(Spring), CompareSprings);
   PetscCall(ClothMeshBlock(obj->comm, mesh->ns_global, &mesh->s0, &mesh->ns));
   PetscCheck(n == mesh->ns, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Block of %" PetscInt_FMT " springs received %" PetscInt_FMT, mesh->ns, n);
   PetscCall(PetscMalloc2(2 * n, &mesh->ends, n, &mesh->family));
+  /* the block's indices are s0 .. s0 + ns - 1, each once: each spring goes to its place */
   for (PetscInt k = 0; k < n; k++) {
-    mesh->ends[2 * k]     = got[k].a;
-    mesh->ends[2 * k + 1] = got[k].b;
-    mesh->family[k]       = (ClothSpringFamily)got[k].family;
+    const PetscInt at = got[k].index - mesh->s0;
+
+    mesh->ends[2 * at]     = got[k].a;
+    mesh->ends[2 * at + 1] = got[k].b;
+    mesh->family[at]       = (ClothSpringFamily)got[k].family;
   }
   PetscCall(PetscFree(got));
   PetscFunctionReturn(0);
