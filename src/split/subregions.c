@@ -67,13 +67,15 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, ClothSubregionReport *report)
     if (cloth->split->implicit_particle[l] && label[l] == cloth->split->row[l]) roots++;
   PetscCallMPI(MPIU_Allreduce(&roots, &report->count, 1, MPIU_INT, MPI_SUM, PetscObjectComm((PetscObject)cloth)));
   {
-    /* the subregions with particles here: the distinct labels of this rank's implicit particles */
+    /* the subregions with particles here: the distinct labels of this rank's implicit particles,
+       sorted by a timsort (PETSc's quicksorts take quadratic time on the one label of a cloth
+       that is one subregion); parent is free by now */
     PetscInt n = 0, distinct = 0, mine[2], all[2];
 
     for (PetscInt l = 0; l < nl; l++)
-      if (cloth->split->implicit_particle[l]) best[n++] = label[l];
-    PetscCall(PetscSortReal(n, best));
-    for (PetscInt k = 0; k < n; k++) distinct += !k || best[k] != best[k - 1];
+      if (cloth->split->implicit_particle[l]) parent[n++] = (PetscInt)label[l];
+    PetscCall(PetscIntSortSemiOrdered(n, parent));
+    for (PetscInt k = 0; k < n; k++) distinct += !k || parent[k] != parent[k - 1];
     mine[0] = distinct;
     mine[1] = -distinct;
     PetscCallMPI(MPIU_Allreduce(mine, all, 2, MPIU_INT, MPI_MAX, PetscObjectComm((PetscObject)cloth)));
