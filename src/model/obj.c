@@ -1,7 +1,7 @@
 /* Mesh source: a Wavefront OBJ file of triangles and quads (docs/meshes.md).
 
    Every rank reads a chunk of the file and builds its block of the mesh, as the grid does
-   (obj_read.c, obj_checks.c, obj_springs.c; obj.h says how): no rank holds the whole file.
+   (obj_read.c, obj_checks.c, obj_springs.c; obj_file.h says how): no rank holds the whole file.
    Particle p is the file's vertex p + 1 (OBJ counts from 1), pins come from -hc_pin_indices.
    Springs, each pair of particles at most once (structural before shear before bending):
      structural: every edge of a face;
@@ -14,7 +14,7 @@
    Display faces: the quads of an all-quad mesh, else triangles (quads split along corners 0-2).
    A bad file stops with a message that names the file and the line; messages number vertices
    as the file does, from 1. */
-#include "obj.h"
+#include "obj_file.h"
 #include "parallel/parallel.h"
 
 /* Everything the reader holds (the group names only until the mesh takes them) */

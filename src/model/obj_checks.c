@@ -1,7 +1,7 @@
 /* The OBJ reader's checks of a parsed file, on blocks: every corner names a vertex, once per
    face; every face has an area; no two vertices closer than the merge tolerance; every vertex in
    a face. Each reports the first offence in the order a whole-file reader would find it. */
-#include "obj.h"
+#include "obj_file.h"
 #include "parallel/parallel.h"
 
 /* a face whose area is at most this fraction of its longest edge squared has no area */

@@ -2,7 +2,7 @@
    order a check goes through its items in), and at the end of a phase every rank raises the one
    with the smallest key of all, so that a bad file gets the message a whole-file reader would
    give, whichever rank's chunk holds the line */
-#include "obj.h"
+#include "obj_file.h"
 #include <stdarg.h>
 #include <stdint.h>
 

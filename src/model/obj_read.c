@@ -4,7 +4,7 @@
    sends the vertices and faces to their blocks. Group names are gathered from every chunk in
    order, and a chunk's faces before its first `g` line take the group the chunks before it left
    current. */
-#include "obj.h"
+#include "obj_file.h"
 #include "parallel/parallel.h"
 #include <errno.h>
 

@@ -4,7 +4,7 @@
    then goes to the block of its lower end, which keeps each pair once (its first family) in the
    order (family, lower end, upper end) that numbers the springs, and the springs go to their
    blocks of that numbering. */
-#include "obj.h"
+#include "obj_file.h"
 #include "parallel/parallel.h"
 
 /* the edge from corner k to corner k + 1 of a face, ends sorted; with the face, for the bending

@@ -1,4 +1,4 @@
-/* The OBJ reader's own header (obj*.c): what a rank holds of the file while the mesh is made, and
+/* The OBJ reader's own header (obj.c, obj_*.c): what a rank holds of the file while the mesh is made, and
    the errors every rank reports alike.
 
    Every rank reads its own chunk of the file's bytes (the lines that start in it), parses it
@@ -6,8 +6,8 @@
    blocks (PetscSplitOwnership's, in file order, model/block.c). From there each check and the
    springs work on blocks and on data sent to the block that owns a vertex, so no rank ever holds
    the whole file or the whole mesh. */
-#ifndef CLOTH_OBJ_H
-#define CLOTH_OBJ_H
+#ifndef CLOTH_OBJ_FILE_H
+#define CLOTH_OBJ_FILE_H
 
 #include "model.h"
 
