@@ -262,6 +262,10 @@ the steps.
 **4 ranks run on 2 cores** (oversubscribed, `--oversubscribe`): they time-share the cores, so
 their numbers say how the code behaves with more parts, not how it would scale on 4 cores.
 
+The partitioners (METIS, PT-Scotch, grid) are compared by edge cut, imbalance, set-up time and
+memory per rank at 1M and 4M particles, and a mesh file's set-up beside the grid's, in
+[setup.md](setup.md) (made by `scripts/setup_bench`).
+
 ## Strong scaling
 
 {strong}
