@@ -110,9 +110,10 @@ def test_bad_mesh_file(tmp_path, checked_runs, case, ranks):
     checked_runs.verify()
 
 
+@pytest.mark.parametrize("ranks", [1, 3])
 @pytest.mark.parametrize("text", ["", test_mesh_input.HEAD], ids=["no_bytes", "comments_only"])
-def test_empty_mesh_file(tmp_path, checked_runs, text):
-    test_mesh_input.test_empty_file_is_rejected(tmp_path, text)
+def test_empty_mesh_file(tmp_path, checked_runs, text, ranks):
+    test_mesh_input.test_empty_file_is_rejected(tmp_path, text, ranks)
     checked_runs.verify()
 
 
