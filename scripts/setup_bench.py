@@ -62,6 +62,17 @@ def measure(work, exe, n, ranks, partition, repeats, from_file=False):
     return row
 
 
+def table_line(n, label, ranks, partition, r, one):
+    """A line of the table: the figures of `measure`, "-" for one a build does not log; `one` is the
+    1-rank run's largest peak (None: no 1-rank run)"""
+    def figure(value, form):
+        return format(value, form) if value == value else "-"
+    ratio = f"{r['most'] / one:.2f}" if one else "-"
+    return (f"| {n} | {n * n} | {label} | {ranks}{' (oversubscribed)' if ranks > 2 else ''} | {partition} | {r['most']:.0f} | {r['least']:.0f} | "
+            f"{r['most'] / r['least']:.2f} | {ratio} | {figure(r['setup'], '.2f')} | {figure(r['partition'], '.3f')} | {r['cut']} | "
+            f"{r['imbalance']:.3f} | {figure(r['rows'], '.2f')} |")
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", default="1000,2000", help="grid sides (default 1000,2000: 1M and 4M particles)")
@@ -103,12 +114,7 @@ def main():
                         r = measure(work, exe, n, ranks, partition, a.repeats)
                         if ranks == 1:
                             one = r["most"]
-                        ratio = f"{r['most'] / one:.2f}" if one else "-"
-                        setup = f"{r['setup']:.2f}" if r["setup"] == r["setup"] else "-"
-                        part = f"{r['partition']:.3f}" if r["partition"] == r["partition"] else "-"
-                        rows = f"{r['rows']:.2f}" if r["rows"] == r["rows"] else "-"
-                        line = (f"| {n} | {n * n} | {label} | {ranks}{' (oversubscribed)' if ranks > 2 else ''} | {partition} | {r['most']:.0f} | {r['least']:.0f} | "
-                                f"{r['most'] / r['least']:.2f} | {ratio} | {setup} | {part} | {r['cut']} | {r['imbalance']:.3f} | {rows} |")
+                        line = table_line(n, label, ranks, partition, r, one)
                         lines.append(line)
                         print(line, flush=True)
         mesh_sizes = [] if a.mesh_sizes == "none" else [int(x) for x in a.mesh_sizes.split(",")]
@@ -122,14 +128,10 @@ def main():
             for label, exe in [("this build", None)] + ([("compared", a.compare_mesh)] if a.compare_mesh else []):
                 one = None
                 for ranks in ranks_list:
-                    r = measure(work, exe, n, ranks, "metis" if ranks > 1 else "-", a.repeats, from_file=True)
+                    partition = "metis" if ranks > 1 else "-"
+                    r = measure(work, exe, n, ranks, partition, a.repeats, from_file=True)
                     one = r["most"] if ranks == 1 else one
-                    setup = f"{r['setup']:.2f}" if r["setup"] == r["setup"] else "-"
-                    part = f"{r['partition']:.3f}" if r["partition"] == r["partition"] else "-"
-                    rows = f"{r['rows']:.2f}" if r["rows"] == r["rows"] else "-"
-                    line = (f"| {n} | {n * n} | {label} | {ranks}{' (oversubscribed)' if ranks > 2 else ''} | {'metis' if ranks > 1 else '-'} | "
-                            f"{r['most']:.0f} | {r['least']:.0f} | {r['most'] / r['least']:.2f} | {r['most'] / one:.2f} | {setup} | {part} | "
-                            f"{r['cut']} | {r['imbalance']:.3f} | {rows} |")
+                    line = table_line(n, label, ranks, partition, r, one)
                     lines.append(line)
                     print(line, flush=True)
     a.out.write_text("\n".join(lines) + "\n")

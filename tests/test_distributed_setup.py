@@ -60,16 +60,22 @@ def malloc_peaks(result):
     return float(peak_max), float(peak_min)
 
 
-def test_no_rank_allocates_the_whole_cloth(tmp_path):
-    # an explicit run keeps no matrix: the mesh and the state are what a rank allocates; before the
-    # distributed set-up every rank built the whole mesh (3 ranks: 0.55 of one rank's peak each)
-    args = ["-hc_nx", "300", "-hc_ny", "300", "-hc_integrator", "explicit", "-hc_dt", "1e-5", "-hc_steps", "1",
-            "-hc_output", "none", "-malloc_debug", "-memory_view"]
+def assert_peaks_fall_with_the_ranks(tmp_path, args):
+    """At 2 and 3 ranks the largest rank's PetscMalloc peak is at most 1/ranks of one rank's, plus 6%,
+    and within 10% of the smallest rank's"""
     one, _ = malloc_peaks(run_hycloth(args, 1, tmp_path))
     for ranks in (2, 3):
         most, least = malloc_peaks(run_hycloth(args, ranks, tmp_path))
         assert most < (1 / ranks + 0.06) * one, f"{ranks} ranks: a rank allocated {most / one:.2f} of one rank's peak"
         assert most < 1.1 * least, f"{ranks} ranks: peaks {most:.3g} and {least:.3g} bytes"
+
+
+def test_no_rank_allocates_the_whole_cloth(tmp_path):
+    # an explicit run keeps no matrix: the mesh and the state are what a rank allocates; before the
+    # distributed set-up every rank built the whole mesh (3 ranks: 0.55 of one rank's peak each)
+    args = ["-hc_nx", "300", "-hc_ny", "300", "-hc_integrator", "explicit", "-hc_dt", "1e-5", "-hc_steps", "1",
+            "-hc_output", "none", "-malloc_debug", "-memory_view"]
+    assert_peaks_fall_with_the_ranks(tmp_path, args)
 
 
 def quad_grid_obj(path, n):
@@ -86,11 +92,7 @@ def test_no_rank_reads_the_whole_mesh_file(tmp_path):
     mesh = quad_grid_obj(tmp_path / "grid.obj", 300)
     args = ["-hc_mesh", mesh, "-hc_integrator", "explicit", "-hc_dt", "1e-5", "-hc_steps", "1", "-hc_output", "none",
             "-malloc_debug", "-memory_view"]
-    one, _ = malloc_peaks(run_hycloth(args, 1, tmp_path))
-    for ranks in (2, 3):
-        most, least = malloc_peaks(run_hycloth(args, ranks, tmp_path))
-        assert most < (1 / ranks + 0.06) * one, f"{ranks} ranks: a rank allocated {most / one:.2f} of one rank's peak"
-        assert most < 1.1 * least, f"{ranks} ranks: peaks {most:.3g} and {least:.3g} bytes"
+    assert_peaks_fall_with_the_ranks(tmp_path, args)
 
 
 def owners(f, step):

@@ -1,102 +1,21 @@
 /* Refilling an AIJ matrix without MatSetValues. Inserting 3x3 blocks through MatSetValuesBlocked
-   searches every one of the 9 values' columns on every step; with the pattern fixed, the place of
-   each value in the AIJ arrays is found once, after the first assembly, and later steps write the
-   values there directly (about 5x faster assembly on a 1000x1000 cloth). Other matrix types keep
-   MatSetValuesBlocked. An AIJ matrix of a new pattern does not even need the first insertion: its
-   arrays are made from the block rows at once, each value's place known as they are laid out. */
+   searches every one of the 9 values' columns on every step. An AIJ matrix of a new pattern is
+   instead made from the block rows' own arrays, each value's place known as they are laid out,
+   and every step writes the values there directly (about 5x faster assembly on a 1000x1000
+   cloth). Other matrix types keep MatSetValuesBlocked. */
 #include "system.h"
 #include "split/split.h"
 
-/* the diagonal and off-diagonal parts and the global columns of the latter */
-static PetscErrorCode Parts(Mat A, Mat *Ad, Mat *Ao, const PetscInt **garray, PetscBool *isaij)
+/* the diagonal and off-diagonal (NULL on one rank) parts of an AIJ matrix */
+static PetscErrorCode Parts(Mat A, Mat *Ad, Mat *Ao)
 {
-  PetscBool seq, mpi;
+  PetscBool mpi;
 
   PetscFunctionBegin;
-  PetscCall(PetscObjectTypeCompare((PetscObject)A, MATSEQAIJ, &seq));
   PetscCall(PetscObjectTypeCompare((PetscObject)A, MATMPIAIJ, &mpi));
-  *isaij = (PetscBool)(seq || mpi);
-  *Ad = *Ao = NULL;
-  *garray   = NULL;
-  if (seq) *Ad = A;
-  if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(A, Ad, Ao, garray));
-  PetscFunctionReturn(0);
-}
-
-static PetscInt Find(const PetscInt *cols, PetscInt n, PetscInt c)
-{
-  PetscInt lo = 0, hi = n;
-
-  while (hi - lo > 1) {
-    const PetscInt mid = (lo + hi) / 2;
-
-    if (cols[mid] > c) hi = mid;
-    else lo = mid;
-  }
-  return n && cols[lo] == c ? lo : -1;
-}
-
-/* After the first assembly of a new pattern: where each of our block values lives, as an index
-   into the diagonal part's values (>= 0) or -(index + 1) into the off-diagonal part's */
-PetscErrorCode ClothAIJMapCreate(Cloth cloth)
-{
-  Mat             Ad, Ao;
-  const PetscInt *garray;
-  PetscBool       isaij;
-  PetscInt        rstart, cstart, cend, n = cloth->split->npattern_local;
-
-  PetscFunctionBegin;
-  PetscCall(PetscFree(cloth->system->aij_pos));
-  cloth->system->aij_mapped = PETSC_FALSE;
-  PetscCall(Parts(cloth->system->A, &Ad, &Ao, &garray, &isaij));
-  if (!isaij) PetscFunctionReturn(0);
-  cloth->system->aij_mapped = PETSC_TRUE; /* on every rank alike, even one without rows: the fill skips a collective assembly */
-  PetscCall(MatGetOwnershipRange(cloth->system->A, &rstart, NULL));
-  PetscCall(MatGetOwnershipRangeColumn(cloth->system->A, &cstart, &cend));
-  PetscCall(PetscMalloc1(9 * cloth->system->blk_ptr[n], &cloth->system->aij_pos));
-  {
-    const PetscInt *di, *dj, *oi = NULL, *oj = NULL;
-    PetscInt        nr, nocols = 0;
-    PetscBool       ok;
-
-    PetscCall(MatGetRowIJ(Ad, 0, PETSC_FALSE, PETSC_FALSE, &nr, &di, &dj, &ok));
-    PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "No row structure of the diagonal part");
-    if (Ao) {
-      PetscCall(MatGetSize(Ao, NULL, &nocols));
-      PetscCall(MatGetRowIJ(Ao, 0, PETSC_FALSE, PETSC_FALSE, &nr, &oi, &oj, &ok));
-      PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "No row structure of the off-diagonal part");
-    }
-
-    for (PetscInt k = 0; k < n; k++) {
-      for (PetscInt b = cloth->system->blk_ptr[k]; b < cloth->system->blk_ptr[k + 1]; b++) {
-        for (PetscInt i = 0; i < 3; i++) {
-          const PetscInt row = 3 * k + i;
-
-          for (PetscInt j = 0; j < 3; j++) {
-            const PetscInt col = 3 * cloth->system->blk_col[b] + j;
-            PetscInt       p;
-
-            if (col >= cstart && col < cend) {
-              p = Find(dj + di[row], di[row + 1] - di[row], col - cstart);
-              PetscCheck(p >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Entry (%" PetscInt_FMT ", %" PetscInt_FMT ") missing from the matrix", rstart + row, col);
-              p += di[row];
-            } else {
-              const PetscInt c = Find(garray, nocols, col);
-
-              PetscCheck(c >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Column %" PetscInt_FMT " missing from the off-diagonal part", col);
-              p = Find(oj + oi[row], oi[row + 1] - oi[row], c);
-              PetscCheck(p >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Entry (%" PetscInt_FMT ", %" PetscInt_FMT ") missing from the matrix", rstart + row, col);
-              p = -(p + oi[row] + 1);
-            }
-            /* blk_val holds each block column-major */
-            cloth->system->aij_pos[9 * b + 3 * j + i] = p;
-          }
-        }
-      }
-    }
-    PetscCall(MatRestoreRowIJ(Ad, 0, PETSC_FALSE, PETSC_FALSE, &nr, &di, &dj, &ok));
-    if (Ao) PetscCall(MatRestoreRowIJ(Ao, 0, PETSC_FALSE, PETSC_FALSE, &nr, &oi, &oj, &ok));
-  }
+  *Ad = A;
+  *Ao = NULL;
+  if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(A, Ad, Ao, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -211,16 +130,14 @@ PetscErrorCode ClothAIJCreate(Cloth cloth)
 /* Write this step's block values straight into the AIJ arrays; *done is false for other types */
 PetscErrorCode ClothAIJFill(Cloth cloth, PetscBool *done)
 {
-  Mat             Ad, Ao;
-  const PetscInt *garray;
-  PetscBool       isaij;
-  PetscScalar    *ad, *ao = NULL;
-  PetscInt        nd, no = 0, nval = 9 * cloth->system->blk_ptr[cloth->split->npattern_local];
+  Mat          Ad, Ao;
+  PetscScalar *ad, *ao = NULL;
+  PetscInt     nd, no = 0, nval = 9 * cloth->system->blk_ptr[cloth->split->npattern_local];
 
   PetscFunctionBegin;
   *done = PETSC_FALSE;
   if (!cloth->system->aij_mapped) PetscFunctionReturn(0);
-  PetscCall(Parts(cloth->system->A, &Ad, &Ao, &garray, &isaij));
+  PetscCall(Parts(cloth->system->A, &Ad, &Ao));
   {
     MatInfo info;
 

@@ -232,7 +232,6 @@ PetscErrorCode ClothSystemAssemble(Cloth cloth, Vec X, Vec V, const PetscScalar 
     }
     PetscCall(MatAssemblyBegin(cloth->system->A, MAT_FINAL_ASSEMBLY));
     PetscCall(MatAssemblyEnd(cloth->system->A, MAT_FINAL_ASSEMBLY));
-    if (created && cloth->system->aij_fill) PetscCall(ClothAIJMapCreate(cloth));
   }
   PetscCall(PetscLogEventEnd(CLOTH_Assembly, cloth, 0, 0, 0));
   PetscFunctionReturn(0);

@@ -80,7 +80,6 @@ PETSC_INTERN PetscErrorCode ClothSystemAssemble(Cloth, Vec, Vec, const PetscScal
 PETSC_INTERN PetscErrorCode ClothSystemSolve(Cloth, Vec, ClothSolveReport *);
 PETSC_INTERN PetscErrorCode ClothSystemSolveAt(Cloth, Vec, Vec, Vec, Vec, PetscBool, Vec, ClothSolveReport *);
 PETSC_INTERN PetscErrorCode ClothSystemSolveLocal(Cloth, ClothSolveReport *);
-PETSC_INTERN PetscErrorCode ClothAIJMapCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
 
