@@ -155,7 +155,7 @@ typedef enum {
 /* What one step did: the integrator's step fills it, ClothStep writes it into the run's stats */
 typedef struct {
   PetscInt           implicit_particles, subregions, largest_subregion, crossing_subregions, subregions_rank_min, subregions_rank_max;
-  PetscInt           ksp_iterations, newton_iterations, contacts, ksp_fallbacks, solver;
+  PetscInt           ksp_iterations, newton_iterations, contacts, ksp_fallbacks, solver, stiff_subregions;
   PetscReal          ksp_residual, newton_residual, solver_estimate;
   KSPConvergedReason ksp_reason;
 } ClothStepReport;

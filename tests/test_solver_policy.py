@@ -84,6 +84,45 @@ def test_stagnation_switches_early_and_is_remembered(tmp_path):
     assert np.abs(x - exact).max() < 1e-6
 
 
+# two patches stiffer than the cloth around them, each its own implicit subregion (the rest is
+# explicit at this step): the rule predicts about 700 SOR sweeps in the left one, few in the right
+PATCHES = ["-hc_nx", 24, "-hc_ny", 12, "-hc_steps", 40, "-hc_dt", 2e-4, "-hc_regions", 2,
+           "-hc_region1_rect", "1,6,1,6", "-hc_region1_ks", 1e6, "-hc_region1_kc", 1e6,
+           "-hc_region2_rect", "14,20,1,6", "-hc_region2_ks", 3e4, "-hc_region2_kc", 3e4, "-hc_subregion_solve", "local"]
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_local_solve_chooses_per_subregion(tmp_path, ranks):
+    """With -hc_subregion_solve local the rule is applied to each subregion's own rows: the stiff
+    patch goes to a stiff KSP (a factorisation: no communication inside a rank), the other stays
+    on the paper's SOR; the trajectory is the exactly solved one to the solves' tolerance"""
+    stats, x, _ = run(tmp_path, PATCHES + ["-ksp_rtol", 1e-10], ranks=ranks)
+    assert (stats["subregions"] == 2).all() and (stats["stiff_subregions"] == 1).all()
+    assert (stats["solver"] == PREDICTED).all() and (stats["solver_estimate"] > 200).all()
+    assert (stats["ksp_iterations"] > 1).any() and (stats["ksp_fallbacks"] == 0).all()
+    _, exact, _ = run(tmp_path, PATCHES[:-2] + DIRECT, name="direct.h5")
+    assert np.abs(x - exact).max() < 1e-9
+    # the rule's bound moved past the stiff patch's prediction: every subregion on SOR, as before the policy
+    stats, soft, _ = run(tmp_path, PATCHES + ["-ksp_rtol", 1e-10, "-hc_solver_its", 100000], ranks=ranks, name="soft.h5")
+    assert (stats["stiff_subregions"] == 0).all() and (stats["solver"] == KSP).all()
+    _, before, _ = run(tmp_path, PATCHES + ["-ksp_rtol", 1e-10, "-hc_solver", "ksp"], ranks=ranks, name="ksp.h5")
+    assert np.array_equal(soft, before)
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_local_stagnation_switches_early_and_is_remembered(tmp_path, ranks):
+    """The local solve's SOR stagnating (omega 0.02) stops after a few sweeps; its subregions go on
+    by the stiff KSP from there, and later steps as stiff go to it at once, with no CG fallback"""
+    scene = SOFT + ["-hc_steps", 20, "-hc_ks", 2000, "-hc_subregion_solve", "local"]
+    stats, x, _ = run(tmp_path, scene + ["-pc_sor_omega", 0.02], ranks=ranks)
+    solved = stats["solver"][stats["implicit_particles"] > 0]
+    assert solved[0] == STAGNATED and (solved == REMEMBERED).any()
+    assert np.isin(solved, [STAGNATED, REMEMBERED]).all()
+    assert (stats["ksp_iterations"] < 50).all() and (stats["ksp_fallbacks"] == 0).all()
+    _, exact, _ = run(tmp_path, scene[:-2] + DIRECT, name="direct.h5")
+    assert np.abs(x - exact).max() < 1e-6
+
+
 CHOICES = {
     "auto": [],
     "ksp": ["-hc_solver", "ksp"],  # SOR, taken on by the CG fallback
@@ -147,6 +186,31 @@ def test_the_iterative_stiff_solver_takes_the_steps_tolerance(tmp_path):
     assert (stats["solver"] == PREDICTED).all() and (stats["ksp_residual"] < 1e-6).all()
     stats, _, out = run(tmp_path, ml + ["-ksp_rtol", 1e-9], name="tight.h5")
     assert "relative=1e-09," in out and (stats["ksp_residual"] < 1e-9).all()
+
+
+def test_the_stiff_solver_changes_kind_as_the_system_grows(tmp_path):
+    """The hybrid's implicit region of the paper's drape grows from 118 to over 200 particles in its
+    first steps: with -hc_solver_direct_max 450 (150 particles) the stiff KSP factors while the
+    system is small, and turns to CG + ML once it has grown past the bound"""
+    scene = SOFT + ["-hc_steps", 20, "-hc_solver", "stiff", "-hc_solver_direct_max", 450, "-hc_system_pattern", "exact", "-ksp_view"]
+    stats, _, out = run(tmp_path, scene)
+    small = stats["implicit_particles"] <= 150
+    assert small[0] and not small[-1]
+    # -ksp_view shows each solve's KSP: the factorisation while small, ML in every later step
+    views = out.split("KSP Object: (hc_stiff_)")[1:]
+    assert len(views) == len(stats)
+    assert all(("type: cholesky" in v) == bool(k) for v, k in zip(views, small)), [("type: ml" in v, k) for v, k in zip(views, small)]
+    assert all("type: ml" in v for v, k in zip(views, small) if not k)
+    assert (stats["ksp_residual"] < 1e-6).all()
+
+
+def test_the_fallback_starts_from_zero_after_an_overflowed_iterate(tmp_path):
+    """A stiff KSP whose iterate overflows (Richardson scaled by 1e308): the CG fallback does not
+    go on from it (its residual is not finite) but from zero, and converges"""
+    stats, x, _ = run(tmp_path, STIFF + ["-hc_steps", 4, "-hc_solver", "stiff", "-hc_solver_direct_max", 0, "-hc_stiff_ksp_type", "richardson",
+                                         "-hc_stiff_ksp_richardson_scale", 1e308, "-hc_stiff_pc_type", "none", "-hc_stiff_ksp_max_it", 3])
+    assert (stats["ksp_fallbacks"][1:] == 1).all() and (stats["ksp_reason"] > 0).all()
+    assert (stats["ksp_residual"] < 1e-6).all() and np.isfinite(x).all()
 
 
 def petsc_binary_matrices(path):

@@ -54,6 +54,7 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  implicit_rows_max
         PetscInt  subregions_rank_min
         PetscInt  subregions_rank_max
+        PetscInt  stiff_subregions
         PetscReal rebalance_seconds
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)

@@ -74,6 +74,7 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.ksp_fallbacks       = report.ksp_fallbacks;
     cloth->stats.solver              = report.solver;
     cloth->stats.solver_estimate     = report.solver_estimate;
+    cloth->stats.stiff_subregions    = report.stiff_subregions;
     PetscCall(ImplicitRowsPerRank(cloth));
   }
   cloth->step++;

@@ -51,10 +51,12 @@ static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV, ClothStepReport *rep
     if (round) PetscCall(ClothContactDetect(cloth, DV, &added));
     if (!added) break;
     PetscCall(ClothSystemSolve(cloth, DV, &solve));
-    report->ksp_reason      = solve.reason;
-    report->ksp_residual    = solve.residual;
-    report->solver          = solve.solver;
-    report->solver_estimate = solve.estimate;
+    report->ksp_reason       = solve.reason;
+    report->ksp_residual     = solve.residual;
+    report->solver           = solve.solver;
+    report->solver_estimate  = solve.estimate;
+    /* the global stiff KSP solves every subregion; the local solve chooses per subregion */
+    report->stiff_subregions = cloth->system->local_solve ? solve.stiff_subregions : solve.solver != CLOTH_CHOICE_KSP ? report->subregions : 0;
     PetscCall(ClothNewtonIterate(cloth, DV, &newton));
     if (newton.iterations > 1) {
       report->ksp_reason   = newton.reason;

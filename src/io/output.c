@@ -27,7 +27,7 @@ typedef struct {
   double newton_residual, wall_seconds, solver_estimate;
   int    implicit_rows_min, implicit_rows_max;
   double rebalance_seconds;
-  int    subregions_rank_min, subregions_rank_max;
+  int    subregions_rank_min, subregions_rank_max, stiff_subregions;
 } StatsRow;
 
 struct _ClothOutput {
@@ -160,6 +160,7 @@ static hid_t StatsType(void)
   STATS_FIELD(rebalance_seconds, H5T_NATIVE_DOUBLE);
   STATS_FIELD(subregions_rank_min, H5T_NATIVE_INT);
   STATS_FIELD(subregions_rank_max, H5T_NATIVE_INT);
+  STATS_FIELD(stiff_subregions, H5T_NATIVE_INT);
 #undef STATS_FIELD
   return type;
 }
@@ -514,6 +515,7 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->rebalance_seconds   = s->rebalance_seconds;
   row->subregions_rank_min = (int)s->subregions_rank_min;
   row->subregions_rank_max = (int)s->subregions_rank_max;
+  row->stiff_subregions    = (int)s->stiff_subregions;
   PetscFunctionReturn(0);
 }
 

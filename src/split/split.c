@@ -54,7 +54,7 @@ PetscErrorCode ClothSplitSetUp(Cloth cloth)
 
   PetscFunctionBegin;
   PetscCall(PetscCalloc4(ns, &split->implicit, ns, &split->implicit_prev, nl, &split->kappa, nt, &split->implicit_particle));
-  PetscCall(PetscCalloc2(nt, &split->row, nl, &split->crossing));
+  PetscCall(PetscCalloc3(nt, &split->row, nl, &split->crossing, nl, &split->subregion));
   PetscCall(PetscCalloc2(nt, &split->prow, ns, &split->pspring));
   for (PetscInt l = 0; l < nt; l++) split->row[l] = split->prow[l] = -1;
   split->npattern_local  = 0;
@@ -69,7 +69,7 @@ PetscErrorCode ClothSplitReset(Cloth cloth)
 
   PetscFunctionBegin;
   PetscCall(PetscFree4(split->implicit, split->implicit_prev, split->kappa, split->implicit_particle));
-  PetscCall(PetscFree2(split->row, split->crossing));
+  PetscCall(PetscFree3(split->row, split->crossing, split->subregion));
   PetscCall(PetscFree2(split->prow, split->pspring));
   PetscFunctionReturn(0);
 }

@@ -38,6 +38,7 @@ struct _ClothSplit {
   PetscInt         npattern_springs;                /* springs of the pattern, on all ranks */
   PetscBool        rebuild;                         /* a new pattern: the matrix must be made for it (assembly clears it) */
   PetscBool       *crossing;                        /* owned: its subregion has particles on other ranks */
+  PetscInt        *subregion;                       /* owned: its subregion's smallest row (-1: not implicit) */
 };
 typedef struct _ClothSplit *ClothSplit;
 

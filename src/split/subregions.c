@@ -1,5 +1,5 @@
 /* The independent subregions of this step's split: connected components of the implicit spring
-   graph over the implicit particles (METHOD.md), counted in parallel, and which of them cross ranks */
+   graph over the implicit particles (METHOD.md), counted in parallel, each particle's subregion, and which of them cross ranks */
 #include "split.h"
 #include "parallel/parallel.h"
 
@@ -107,7 +107,8 @@ PetscErrorCode ClothCountSubregions(Cloth cloth, ClothSubregionReport *report)
   for (PetscInt l = 0; l < nl; l++) {
     const PetscInt root = (PetscInt)label[l];
 
-    cloth->split->crossing[l] = (PetscBool)(cloth->split->implicit_particle[l] && (root < rlo || root >= rhi || cr[root - rlo] > 0));
+    cloth->split->crossing[l]  = (PetscBool)(cloth->split->implicit_particle[l] && (root < rlo || root >= rhi || cr[root - rlo] > 0));
+    cloth->split->subregion[l] = cloth->split->implicit_particle[l] ? root : -1;
   }
   PetscCall(VecRestoreArrayRead(size, &sz));
   PetscCall(VecRestoreArrayRead(cross, &cr));

@@ -37,7 +37,8 @@ PetscErrorCode ClothSystemSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   mode = system->local_solve;
   PetscCall(
     ClothOptionsEList(PetscOptionsObject, "-hc_subregion_solve",
-                      "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP",
+                      "global: one KSP over every implicit row; local: subregions inside one rank solved there without communication, the rest by one KSP, "
+                      "the policy choosing per subregion",
                       solve, 2, &mode, NULL));
   system->local_solve = (PetscBool)mode;
   PetscCall(ClothSolverSetFromOptions(PetscOptionsObject, cloth));
@@ -51,7 +52,7 @@ PetscErrorCode ClothSystemSetUp(Cloth cloth)
   if (!ClothHasSystem(cloth)) PetscFunctionReturn(0);
   PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->system->ksp));
   PetscCall(ClothSystemConfigureKSP(cloth, cloth->system->ksp));
-  PetscCall(ClothSolverWatchKSP(cloth, cloth->system->ksp));
+  PetscCall(ClothSolverWatchKSP(cloth, cloth->system->ksp, &cloth->system->watch));
   PetscFunctionReturn(0);
 }
 
@@ -70,12 +71,16 @@ PetscErrorCode ClothSystemReset(ClothSystem s)
   PetscCall(VecDestroy(&s->dv));
   PetscCall(VecDestroy(&s->r));
   PetscCall(KSPDestroy(&s->fallback_ksp));
-  PetscCall(KSPDestroy(&s->ksp_local));
-  PetscCall(KSPDestroy(&s->ksp_cross));
-  PetscCall(MatDestroy(&s->A_local));
+  for (PetscInt g = 0; g < 2; g++) {
+    PetscCall(KSPDestroy(&s->ksp_local[g])); /* they own their watches */
+    PetscCall(KSPDestroy(&s->ksp_cross[g]));
+    PetscCall(MatDestroy(&s->A_local[g]));
+    PetscCall(VecDestroy(&s->b_local[g]));
+    PetscCall(VecDestroy(&s->x_local[g]));
+    s->watch_local[g] = NULL;
+  }
   PetscCall(MatDestroy(&s->A_cross));
-  PetscCall(VecDestroy(&s->b_local));
-  PetscCall(VecDestroy(&s->x_local));
+  PetscCall(PetscFree(s->local_group));
   s->aij_mapped = PETSC_FALSE;
   PetscFunctionReturn(0);
 }

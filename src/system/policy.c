@@ -99,14 +99,16 @@ static PetscErrorCode WatchDestroy(void *ctx)
   PetscFunctionReturn(0);
 }
 
-/* The step's own KSP under the policy: it watches for stagnation */
-PetscErrorCode ClothSolverWatchKSP(Cloth cloth, KSP ksp)
+/* A KSP of the step's own kind under the policy (the global one, and the local solve's): it
+   watches for stagnation; *watch is NULL where it cannot (fixed sweeps) */
+PetscErrorCode ClothSolverWatchKSP(Cloth cloth, KSP ksp, ClothWatch **watch)
 {
   ClothSystem s = cloth->system;
   KSPNormType norm;
   ClothWatch *w;
 
   PetscFunctionBegin;
+  *watch = NULL;
   if (s->solver != CLOTH_SOLVER_AUTO) PetscFunctionReturn(0);
   PetscCall(KSPGetNormType(ksp, &norm));
   if (norm == KSP_NORM_NONE) PetscFunctionReturn(0); /* fixed sweeps: no rate to measure */
@@ -114,12 +116,13 @@ PetscErrorCode ClothSolverWatchKSP(Cloth cloth, KSP ksp)
   PetscCall(KSPConvergedDefaultCreate(&w->converged));
   w->its = s->solver_its;
   PetscCall(KSPSetConvergenceTest(ksp, ConvergedOrStagnated, w, WatchDestroy));
-  s->watch = w;
+  *watch = w;
   PetscFunctionReturn(0);
 }
 
-/* The stiff KSP's defaults, then its hc_stiff_ flags */
-static PetscErrorCode CreateStiffKSP(Cloth cloth)
+/* The stiff KSP's defaults for a system of `rows` rows on its communicator, then its hc_stiff_
+   flags: a factorisation up to -hc_solver_direct_max rows (*direct), CG + AMG above */
+static PetscErrorCode ConfigureStiffKSP(Cloth cloth, KSP ksp, PetscInt rows, PetscBool *direct)
 {
   ClothSystem s = cloth->system;
   PetscMPIInt size;
@@ -128,58 +131,82 @@ static PetscErrorCode CreateStiffKSP(Cloth cloth)
   PetscBool   preonly;
 
   PetscFunctionBegin;
-  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)cloth), &size));
-  PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &s->ksp_stiff));
-  PetscCall(KSPSetOptionsPrefix(s->ksp_stiff, "hc_stiff_"));
-  PetscCall(KSPGetPC(s->ksp_stiff, &pc));
-  if (3 * cloth->split->npattern_global <= s->direct_max) {
-    PetscCall(KSPSetType(s->ksp_stiff, KSPPREONLY));
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)ksp), &size));
+  PetscCall(KSPGetPC(ksp, &pc));
+  *direct = (PetscBool)(rows <= s->direct_max);
+  if (*direct) {
+    PetscCall(KSPSetType(ksp, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
     PetscCall(PCFactorSetMatSolverType(pc, size == 1 ? MATSOLVERCHOLMOD : MATSOLVERMUMPS));
   } else {
-    PetscCall(KSPSetType(s->ksp_stiff, KSPCG));
-    PetscCall(KSPSetNormType(s->ksp_stiff, KSP_NORM_UNPRECONDITIONED));
+    PetscCall(KSPSetType(ksp, KSPCG));
+    PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
     /* the step's own tolerance: docs/tolerance.md found no looser one that keeps the stiff drape
        within 1% of the exact trajectory at every size (rtol 1e-4: 0.56% at N = 64, 4% at N = 128) */
     PetscCall(KSPGetTolerances(s->ksp, &rtol, &abstol, NULL, NULL));
-    PetscCall(KSPSetTolerances(s->ksp_stiff, rtol, abstol, PETSC_DEFAULT, 10000));
+    PetscCall(KSPSetTolerances(ksp, rtol, abstol, PETSC_DEFAULT, 10000));
 #if defined(PETSC_HAVE_ML)
     PetscCall(PCSetType(pc, PCML));
 #else
     PetscCall(PCSetType(pc, PCGAMG));
 #endif
   }
-  PetscCall(KSPSetFromOptions(s->ksp_stiff));
-  PetscCall(PetscObjectTypeCompareAny((PetscObject)s->ksp_stiff, &preonly, KSPPREONLY, KSPNONE, ""));
+  PetscCall(KSPSetFromOptions(ksp));
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)ksp, &preonly, KSPPREONLY, KSPNONE, ""));
   /* an iterative stiff KSP goes on from where the step's own stopped; a direct one needs no guess */
-  PetscCall(KSPSetInitialGuessNonzero(s->ksp_stiff, (PetscBool)!preonly));
+  PetscCall(KSPSetInitialGuessNonzero(ksp, (PetscBool)!preonly));
   PetscFunctionReturn(0);
 }
 
-/* S of the rule, over this step's implicit rows, from the assembled diagonal blocks */
+/* A stiff KSP on comm for systems of `rows` rows (the global one, and those of the local solve);
+   *direct: it was made to factor them */
+PetscErrorCode ClothSolverCreateStiffKSP(Cloth cloth, MPI_Comm comm, PetscInt rows, KSP *ksp, PetscBool *direct)
+{
+  PetscFunctionBegin;
+  PetscCall(KSPCreate(comm, ksp));
+  PetscCall(KSPSetOptionsPrefix(*ksp, "hc_stiff_"));
+  PetscCall(ConfigureStiffKSP(cloth, *ksp, rows, direct));
+  PetscFunctionReturn(0);
+}
+
+/* A stiff KSP whose system grew past -hc_solver_direct_max (or shrank to it) changes kind: a
+   hybrid's implicit region grows as the cloth falls. *direct is what it was made for (the user's
+   -hc_stiff_ flags stay as they were read). */
+PetscErrorCode ClothSolverFitStiffKSP(Cloth cloth, KSP ksp, PetscInt rows, PetscBool *direct)
+{
+  PetscFunctionBegin;
+  if (*direct != (rows <= cloth->system->direct_max)) PetscCall(ConfigureStiffKSP(cloth, ksp, rows, direct));
+  PetscFunctionReturn(0);
+}
+
+/* S of the rule at owned particle l, an implicit row: from its assembled diagonal block */
+PetscReal ClothSolverRowStiffness(Cloth cloth, PetscInt l, PetscInt rstart)
+{
+  const PetscScalar *d = &cloth->system->blk_val[9 * cloth->system->blk_ptr[cloth->split->prow[l] - rstart]];
+  PetscReal          S = 0;
+
+  for (PetscInt c = 0; c < 3; c++) S = PetscMax(S, (PetscRealPart(d[4 * c]) - cloth->mass[l]) / cloth->mass[l]);
+  return S;
+}
+
+/* S of the rule, over this step's implicit rows */
 static PetscErrorCode Stiffness(Cloth cloth, PetscReal *S)
 {
-  ClothSystem s = cloth->system;
-  PetscInt    rstart;
-  PetscReal   local = 0;
+  PetscInt  rstart;
+  PetscReal local = 0;
 
   PetscFunctionBegin;
-  PetscCall(VecGetOwnershipRange(s->b, &rstart, NULL));
+  PetscCall(VecGetOwnershipRange(cloth->system->b, &rstart, NULL));
   rstart /= 3;
-  for (PetscInt l = 0; l < cloth->nlocal; l++) {
-    const PetscScalar *d;
-
-    if (cloth->split->row[l] < 0 || cloth->split->prow[l] < 0) continue;
-    d = &s->blk_val[9 * s->blk_ptr[cloth->split->prow[l] - rstart]];
-    for (PetscInt c = 0; c < 3; c++) local = PetscMax(local, (PetscRealPart(d[4 * c]) - cloth->mass[l]) / cloth->mass[l]);
-  }
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    if (cloth->split->row[l] >= 0 && cloth->split->prow[l] >= 0) local = PetscMax(local, ClothSolverRowStiffness(cloth, l, rstart));
   PetscCallMPI(MPIU_Allreduce(&local, S, 1, MPIU_REAL, MPIU_MAX, PetscObjectComm((PetscObject)cloth)));
   PetscFunctionReturn(0);
 }
 
 /* The rule's prediction of the step's own KSP's iterations at stiffness S (0: no prediction for
-   this KSP, which then solves unless it stagnates) */
-static PetscErrorCode Predict(Cloth cloth, PetscReal S, PetscReal *its)
+   this KSP, which then solves unless it stagnates); the local solve's KSPs are configured alike */
+PetscErrorCode ClothSolverPredict(Cloth cloth, PetscReal S, PetscReal *its)
 {
   ClothSystem s = cloth->system;
   PetscReal   rtol;
@@ -218,7 +245,7 @@ PetscErrorCode ClothSolverChoose(Cloth cloth, ClothSolveReport *report)
   }
   PetscCall(Stiffness(cloth, &S));
   s->stiffness = S;
-  PetscCall(Predict(cloth, S, &report->estimate));
+  PetscCall(ClothSolverPredict(cloth, S, &report->estimate));
   if (report->estimate > s->solver_its) report->solver = CLOTH_CHOICE_PREDICTED;
   else if (s->stagnated_at > 0 && S >= s->stagnated_at) report->solver = CLOTH_CHOICE_REMEMBERED;
   if (s->watch) s->watch->on = (PetscBool)(report->solver == CLOTH_CHOICE_KSP);
@@ -284,9 +311,9 @@ PetscErrorCode ClothSolverSolveStiff(Cloth cloth, Vec X, ClothSolveReport *repor
 
   PetscFunctionBegin;
   if (!s->ksp_stiff) {
-    PetscCall(CreateStiffKSP(cloth));
+    PetscCall(ClothSolverCreateStiffKSP(cloth, PetscObjectComm((PetscObject)cloth), 3 * cloth->split->npattern_global, &s->ksp_stiff, &s->stiff_direct));
     PetscCall(KSPSetOperators(s->ksp_stiff, s->A, s->A));
-  }
+  } else PetscCall(ClothSolverFitStiffKSP(cloth, s->ksp_stiff, 3 * cloth->split->npattern_global, &s->stiff_direct));
   PetscCall(SetRigidBodyModes(cloth, X));
   PetscCall(PetscObjectViewFromOptions((PetscObject)s->ksp_stiff, (PetscObject)s->ksp, "-ksp_view_pre"));
   PetscCall(KSPSolve(s->ksp_stiff, s->b, s->dv));
@@ -336,6 +363,10 @@ PetscErrorCode ClothSolverView(Cloth cloth, PetscViewer viewer)
                                    "GAMG",
 #endif
                                    s->rigid_body ? " with the rigid-body near-null space" : ""));
+  if (s->local_solve)
+    PetscCall(PetscViewerASCIIPrintf(viewer,
+                                     "-hc_subregion_solve local: the rule chooses per subregion inside a rank (a stiff KSP on the rank, no communication), "
+                                     "and once for the subregions that cross ranks (stats stiff_subregions)\n"));
   if (s->ksp_stiff) PetscCall(KSPView(s->ksp_stiff, viewer));
   PetscFunctionReturn(0);
 }

@@ -15,6 +15,31 @@ static PetscErrorCode ResidualNorm(Cloth cloth, PetscReal *rnorm)
   PetscFunctionReturn(0);
 }
 
+/* A failed solve can leave an iterate worse than none (a preconditioner that failed: non-finite
+   entries, or finite ones whose residual overflows): the fallback then starts from zero. The
+   entries are tested one by one, since PETSc's max norm passes over NaN. */
+static PetscErrorCode RestartIfWorseThanZero(Cloth cloth)
+{
+  const PetscScalar *x;
+  PetscInt           n;
+  PetscBool          finite = PETSC_TRUE, all;
+  PetscReal          rnorm, bnorm;
+
+  PetscFunctionBegin;
+  PetscCall(VecGetLocalSize(cloth->system->dv, &n));
+  PetscCall(VecGetArrayRead(cloth->system->dv, &x));
+  for (PetscInt i = 0; i < n && finite; i++) finite = (PetscBool)!PetscIsInfOrNanScalar(x[i]);
+  PetscCall(VecRestoreArrayRead(cloth->system->dv, &x));
+  PetscCallMPI(MPIU_Allreduce(&finite, &all, 1, MPIU_BOOL, MPI_LAND, PetscObjectComm((PetscObject)cloth)));
+  if (all) {
+    PetscCall(ResidualNorm(cloth, &rnorm));
+    PetscCall(VecNorm(cloth->system->b, NORM_2, &bnorm));
+    all = (PetscBool)(rnorm <= bnorm); /* false for NaN too */
+  }
+  if (!all) PetscCall(VecSet(cloth->system->dv, 0));
+  PetscFunctionReturn(0);
+}
+
 /* -hc_ksp_fallback cg: a solve that failed (the hybrid's Richardson + SOR cannot converge once
    h^2 k / m is in the thousands, docs/stability.md, finding 1) is taken on from its last iterate by
    CG with symmetric SOR on the whole system, to the main KSP's rtol in the true residual. Its
@@ -56,6 +81,7 @@ static PetscErrorCode SolveFallback(Cloth cloth, ClothSolveReport *report)
                   " iterations); CG with symmetric SOR takes it on (-hc_ksp_fallback cg), here and in every step it happens again (stats ksp_fallbacks). For such a scene -ksp_type cg saves the failed iterations\n",
                   cloth->step + 1, (double)cloth->time, KSPConvergedReasons[report->reason], report->iterations));
   }
+  PetscCall(RestartIfWorseThanZero(cloth));
   PetscCall(KSPSetOperators(cloth->system->fallback_ksp, cloth->system->A, cloth->system->A));
   PetscCall(KSPSolve(cloth->system->fallback_ksp, cloth->system->b, cloth->system->dv));
   PetscCall(KSPGetIterationNumber(cloth->system->fallback_ksp, &its));

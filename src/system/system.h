@@ -49,13 +49,18 @@ struct _ClothSystem {
   PetscInt        solver_its, direct_max; /* -hc_solver_its, -hc_solver_direct_max */
   PetscBool       rigid_body;             /* -hc_solver_rigid_body */
   KSP             ksp_stiff;
+  PetscBool       stiff_direct; /* it was made to factor the system */
   ClothWatch     *watch;        /* the step's own KSP's stagnation test (NULL: none) */
   PetscReal       stiffness;    /* S of this step */
   PetscReal       stagnated_at; /* the smallest S at which it stagnated (0: never) */
-  /* -hc_subregion_solve local: the subregions inside a rank, and those across ranks */
-  KSP             ksp_local, ksp_cross;
-  Mat             A_local, A_cross;
-  Vec             b_local, x_local;
+  /* -hc_subregion_solve local (local_solve.c): the subregions inside a rank in two groups, those
+     the step's own kind of KSP solves and the stiff ones, and those across ranks */
+  KSP             ksp_local[2], ksp_cross[2]; /* [0] the step's own kind, [1] stiff */
+  PetscBool       local_direct[2];            /* the stiff ones were made to factor their system */
+  ClothWatch     *watch_local[2];             /* the stagnation tests of ksp_local[0], ksp_cross[0] */
+  Mat             A_local[2], A_cross;
+  Vec             b_local[2], x_local[2];
+  PetscInt       *local_group; /* owned: the group of its row last step (-1: none) */
 };
 typedef struct _ClothSystem *ClothSystem;
 
@@ -64,9 +69,10 @@ typedef struct {
   PetscInt           iterations; /* of the KSP, and of its fallback */
   PetscInt           fallbacks;  /* 1: it failed and CG took it on */
   KSPConvergedReason reason;
-  PetscReal          residual; /* true relative residual ||b - A dv|| / ||b|| */
-  PetscInt           solver;   /* ClothSolverChoice: which KSP solved, and why */
-  PetscReal          estimate; /* the policy's predicted iterations of the step's own KSP (0: none) */
+  PetscReal          residual;         /* true relative residual ||b - A dv|| / ||b|| */
+  PetscInt           solver;           /* ClothSolverChoice: which KSP solved, and why */
+  PetscReal          estimate;         /* the policy's predicted iterations of the step's own KSP (0: none) */
+  PetscInt           stiff_subregions; /* -hc_subregion_solve local: the subregions a stiff KSP solved */
 } ClothSolveReport;
 
 PETSC_INTERN PetscErrorCode ClothSystemCreate(ClothSystem *);
@@ -85,7 +91,11 @@ PETSC_INTERN PetscErrorCode ClothAIJFill(Cloth, PetscBool *);
 
 /* -hc_solver: the policy (policy.c) */
 PETSC_INTERN PetscErrorCode ClothSolverSetFromOptions(PetscOptionItems *, Cloth);
-PETSC_INTERN PetscErrorCode ClothSolverWatchKSP(Cloth, KSP);
+PETSC_INTERN PetscErrorCode ClothSolverWatchKSP(Cloth, KSP, ClothWatch **);
+PETSC_INTERN PetscErrorCode ClothSolverCreateStiffKSP(Cloth, MPI_Comm, PetscInt, KSP *, PetscBool *);
+PETSC_INTERN PetscErrorCode ClothSolverFitStiffKSP(Cloth, KSP, PetscInt, PetscBool *);
+PETSC_INTERN PetscReal      ClothSolverRowStiffness(Cloth, PetscInt, PetscInt);
+PETSC_INTERN PetscErrorCode ClothSolverPredict(Cloth, PetscReal, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothSolverChoose(Cloth, ClothSolveReport *);
 PETSC_INTERN PetscErrorCode ClothSolverAfterKSP(Cloth, ClothSolveReport *, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothSolverSolveStiff(Cloth, Vec, ClothSolveReport *);
