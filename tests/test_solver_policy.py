@@ -151,6 +151,16 @@ def test_view_says_what_is_chosen_and_ksp_view_shows_the_stiff_solve(tmp_path):
     assert out.count("type: cholesky") >= 2 and "Linear hc_stiff_ solve converged due to" in out, out[-3000:]
 
 
+def test_cholmod_factors_column_by_column_while_small(tmp_path):
+    """The stiff KSP's CHOLMOD switches to supernodal factors at 300 flops per factor entry (its own
+    default is 40: with the reference BLAS the column-by-column factorisation is faster up to the
+    stiff drape at N = 64); given on the command line, the user's switch wins"""
+    _, _, out = run(tmp_path, STIFF + ["-hc_steps", 1, "-ksp_view"])
+    assert "Common.supernodal_switch 300." in out, out[-3000:]
+    _, _, out = run(tmp_path, STIFF + ["-hc_steps", 1, "-ksp_view", "-hc_stiff_mat_cholmod_supernodal_switch", 40], name="given.h5")
+    assert "Common.supernodal_switch 40." in out, out[-3000:]
+
+
 def test_flags_win(tmp_path):
     """-ksp_type or -pc_type given: the user's solver runs every step (-hc_solver ksp), unless
     -hc_solver says otherwise"""

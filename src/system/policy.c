@@ -120,6 +120,24 @@ PetscErrorCode ClothSolverWatchKSP(Cloth cloth, KSP ksp, ClothWatch **watch)
   PetscFunctionReturn(0);
 }
 
+/* CHOLMOD factors supernodally (dense blocks, through BLAS) once its flops per entry of the factor
+   pass supernodal_switch (40 by default), else column by column. With the reference BLAS that
+   Debian's PETSc links, the column-by-column factorisation of the stiff drape is faster up to
+   N = 64 and slower at N = 128 (1 rank, steps/s, supernodal against simplicial: N = 32 35 / 85,
+   N = 64 2.5 / 3.9, N = 128 0.41 / 0.26); a switch of 300 falls between N = 64 and 128. CHOLMOD's
+   options have no API in PETSc 3.18, only the options database; -hc_stiff_mat_cholmod_factor or
+   _supernodal_switch given win. */
+static PetscErrorCode CholmodSimplicialWhileSmall(void)
+{
+  PetscBool given, factor;
+
+  PetscFunctionBegin;
+  PetscCall(PetscOptionsHasName(NULL, "hc_stiff_", "-mat_cholmod_supernodal_switch", &given));
+  PetscCall(PetscOptionsHasName(NULL, "hc_stiff_", "-mat_cholmod_factor", &factor));
+  if (!given && !factor) PetscCall(PetscOptionsSetValue(NULL, "-hc_stiff_mat_cholmod_supernodal_switch", "300"));
+  PetscFunctionReturn(0);
+}
+
 /* The stiff KSP's defaults for a system of `rows` rows on its communicator, then its hc_stiff_
    flags: a factorisation up to -hc_solver_direct_max rows (*direct), CG + AMG above */
 static PetscErrorCode ConfigureStiffKSP(Cloth cloth, KSP ksp, PetscInt rows, PetscBool *direct)
@@ -138,6 +156,7 @@ static PetscErrorCode ConfigureStiffKSP(Cloth cloth, KSP ksp, PetscInt rows, Pet
     PetscCall(KSPSetType(ksp, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
     PetscCall(PCFactorSetMatSolverType(pc, size == 1 ? MATSOLVERCHOLMOD : MATSOLVERMUMPS));
+    if (size == 1) PetscCall(CholmodSimplicialWhileSmall());
   } else {
     PetscCall(KSPSetType(ksp, KSPCG));
     PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
