@@ -3,7 +3,7 @@ the binary accepts today, side by side in one run: simulated seconds per wall se
 mean wall time of a step, the first step left out: it builds the matrix and the solver), steps per
 second, KSP iterations per step, the final largest structural strain, and how far the final
 positions are from those of the run solved exactly (a direct Cholesky solve, same h), as a
-fraction of the cloth's size (1 m). Writes docs/solver.md.
+fraction of the cloth's size (1 m). Writes docs/solver.md and its plot, docs/solver.png.
     scripts/solver_bench [--sizes 32,64,128] [--steps-of N:STEPS,...] [--ranks 1,2] [--quick]
 The targets of issue 14 (defaults, h = 1/30, 2 ranks): 11, 2.4, 0.65, 0.2 simulated s per wall s
 at N = 32, 64, 128, 256, within 1% of the cloth's size of the direct-solve trajectory."""
@@ -76,6 +76,35 @@ def choices(stats):
     return ", ".join(f"{CHOICES[c]} {k}" for c, k in zip(codes, counts))
 
 
+def plot(rows, path):
+    """Simulated seconds per wall second against N, one line per solver and panel per (h, ranks),
+    with the issue's targets (h = 1/30, 2 ranks)"""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    measured = [r for r in rows if len(r) > 5]
+    panels = sorted({(r[1], r[2]) for r in measured}, key=lambda k: (-k[0], k[1]))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 4.2), squeeze=False, sharey=True)
+    for ax, (h, ranks) in zip(axes[0], panels):
+        for name, _ in SOLVERS:
+            sel = sorted((r for r in measured if r[1] == h and r[2] == ranks and r[3] == name), key=lambda r: r[0])
+            if sel:
+                ax.plot([r[0] for r in sel], [float(r[4]) for r in sel], "o-", label=name)
+        if (h, ranks) == (1 / 30, 2):
+            ax.plot(list(TARGETS), list(TARGETS.values()), "k*", markersize=11, label="target")
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel("N (N x N particles)")
+        ax.set_title(f"h = 1/{round(1 / h)}, {ranks} rank{'s' if ranks > 1 else ''}")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("simulated s per wall s")
+    axes[0][-1].legend(fontsize=7)
+    fig.suptitle("The stiff drape: solvers side by side (scripts/solver_bench)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", default="32,64,128")
@@ -112,6 +141,8 @@ def main():
             now, before = paper_scene(work, name, steps, []), paper_scene(work, name, steps, ["-hc_solver", "ksp"])
             paper.append((name, str(steps), f"{now[0]:.4g}", f"{before[0]:.4g}", f"{now[0] / before[0]:.3f}", f"{now[1]:.1f}", f"{before[1]:.1f}", now[2]))
             print(" | ".join(paper[-1]), flush=True)
+        if args.quick:  # the plot is drawn, not kept
+            plot(rows, work / "solver.png")
     header = ("| N | h | ranks | solver | sim s / wall s | steps / s | KSP its / step | fallbacks | choice (steps) | max strain | distance from direct (m) |\n"
               "|---|---|---|---|---|---|---|---|---|---|---|\n")
     paper_table = ("| scene | steps | steps / s, default | steps / s, -hc_solver ksp | ratio | KSP its / step, default | before | choice (steps) |\n"
@@ -131,10 +162,11 @@ def main():
             "on two) is the exactly solved step the distance is measured from (the largest difference of a coordinate at the last\n"
             "step). KSP rtol is each solver's default (1e-6 here). `choice` counts the steps by the stats column `solver`.\n\n"
             "Issue 14's targets, defaults, h = 1/30, 2 ranks, simulated s per wall s: "
-            + ", ".join(f"{v} at N = {k}" for k, v in TARGETS.items()) + ".\n\n" + header + table
+            + ", ".join(f"{v} at N = {k}" for k, v in TARGETS.items()) + ".\n\n![simulated s per wall s against N](solver.png)\n\n" + header + table
             + "\n## The paper's scenes at their own steps\n\nOne rank; the first step left out. The default must be no slower than"
             " the solve before the policy (ratio >= 1 but for noise).\n\n" + paper_table)
-        print(f"Wrote {doc}")
+        plot(rows, doc.with_suffix(".png"))
+        print(f"Wrote {doc} and {doc.with_suffix('.png')}")
 
 
 if __name__ == "__main__":
