@@ -56,6 +56,7 @@ typedef struct {
   PetscInt           solver;              /* ClothSolverChoice of its (last) solve: which KSP solved, and why (-hc_solver) */
   PetscReal          solver_estimate;     /* -hc_solver auto: the iterations predicted for the step's own KSP (0: none) */
   PetscInt           stiff_subregions;    /* the subregions a stiff KSP solved (-hc_solver; per subregion with -hc_subregion_solve local) */
+  PetscReal          external_work;       /* the work done on the cloth so far from outside its energy: wind, drag, moving pins */
   PetscInt           implicit_rows_min;   /* the fewest implicit particles a rank owns this step */
   PetscInt           implicit_rows_max;   /* the most */
   PetscInt           subregions_rank_min; /* the fewest subregions with particles on a rank (a crossing one counts on each) */

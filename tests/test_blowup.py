@@ -17,7 +17,8 @@ def test_explicit_blowup_names_the_particle_and_a_safe_step(tmp_path, ranks):
     proc = run_hycloth(["-hc_integrator", "explicit", "-hc_steps", "2000", "-hc_output", out], ranks=ranks, cwd=tmp_path, check=False)
     assert proc.returncode != 0
     message = " ".join(petsc_error_message(proc.stdout + proc.stderr))
-    m = re.search(r"Step (\d+) \(t = [^)]*\): the kinetic energy .* above the bound .* kappa = ([\d.e+]+) at particle (\d+) "
+    m = re.search(r"Step (\d+) \(t = [^)]*\): (?:the kinetic energy .* above the bound|the total energy .* rose to .* can explain)"
+                  r".* kappa = ([\d.e+]+) at particle (\d+) "
                   r"with explicit integration .* lower -hc_dt below ([\d.e-]+), where kappa = 0.2, or use -hc_integrator hybrid", message)
     assert m, message
     step, kappa, particle, dt = int(m.group(1)), float(m.group(2)), int(m.group(3)), float(m.group(4))
@@ -26,8 +27,10 @@ def test_explicit_blowup_names_the_particle_and_a_safe_step(tmp_path, ranks):
         assert f.attrs["complete"] == 0
         stats = f["stats"][:]
         last = sorted(f["steps"])[-1]
-        # everything up to the last output step before the bad one, flushed then
-        assert int(last) == stats["step"][-1] < step and int(last) > step - 20
+        # everything up to the last output step before the bad one, flushed then (none but the
+        # initial frame when the total-energy check stops the run within the first output interval)
+        assert int(last) < step and int(last) > step - 20
+        assert (stats["step"][-1] == int(last)) if len(stats) else int(last) == 0
         assert np.isfinite(f["steps"][last]["position"][:]).all() and np.isfinite(stats["kinetic_energy"]).all()
 
 

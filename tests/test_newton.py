@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from hycloth import runs, stability
 
+from conftest import REPO
+
 H, STEPS = 1e-2, 3
 SCENE = ["-hc_nx", 6, "-hc_ny", 6, "-hc_dt", H, "-hc_steps", STEPS, "-hc_output_every", 1, "-hc_pin_velocity", "10,0,5",
          "-ksp_type", "cg", "-ksp_rtol", 1e-13]
@@ -107,7 +109,7 @@ def test_newton_iterations_solve_backward_euler(tmp_path, integrator, ranks):
     allowed (the first step takes about 31: the Jacobian is the modified one, so the convergence is
     linear); the paper's single linearisation misses it by more than 1e-3 at these steps. In the hybrid only the
     implicit springs move to the end state; its split is recomputed here from each step's start."""
-    newton = run(tmp_path, ["-hc_integrator", integrator, "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9], ranks)
+    newton = run(tmp_path, ["-hc_integrator", integrator, "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9, "-hc_newton_energy", "false"], ranks)
     residuals, drift, stats, explicit, explicit_springs = backward_euler_residuals(newton, hybrid=integrator == "hybrid")
     if integrator == "hybrid":
         assert explicit_springs > 50, "the hybrid's split must leave springs explicit, or it tests nothing of its own"
@@ -118,7 +120,7 @@ def test_newton_iterations_solve_backward_euler(tmp_path, integrator, ranks):
     assert np.all(stats["newton_residual"] < 1e-9), stats["newton_residual"]
     np.testing.assert_allclose(stats["newton_residual"], residuals, rtol=0.5, atol=1e-11)
 
-    single = run(tmp_path, ["-hc_integrator", integrator], ranks)
+    single = run(tmp_path, ["-hc_integrator", integrator, "-hc_newton_its", 1], ranks)
     residuals, _, stats, _, _ = backward_euler_residuals(single, hybrid=integrator == "hybrid")
     assert np.all(residuals > 1e-3), residuals
     assert np.all(stats["newton_iterations"] == 1) and np.all(stats["newton_residual"] == 0)
@@ -128,18 +130,42 @@ def test_newton_with_local_subregion_solves(tmp_path):
     """-hc_subregion_solve local at 2 ranks: the Newton iterations go through the subregions'
     own KSPs and meet backward Euler all the same."""
     residuals, _, stats, _, _ = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_subregion_solve", "local",
-                                                                          "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9], 2))
+                                                                          "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9, "-hc_newton_energy", "false"], 2))
     assert np.all(residuals < 1e-8), residuals
     assert np.all(stats["newton_iterations"] > 1)
 
 
 def test_newton_stops_at_its_tolerance(tmp_path):
     """The default -hc_newton_rtol 1e-4 stops after fewer iterations than 1e-9, each step within it."""
-    loose = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_newton_its", 60]))
-    tight = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9]))
+    loose = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_newton_its", 60, "-hc_newton_energy", "false"]))
+    tight = backward_euler_residuals(run(tmp_path, ["-hc_integrator", "implicit", "-hc_newton_its", 60, "-hc_newton_rtol", 1e-9, "-hc_newton_energy", "false"]))
     assert np.all(loose[0] < 1e-4), loose[0]
     assert np.all(tight[0] < 1e-8), tight[0]
     assert loose[2]["newton_iterations"].sum() < tight[2]["newton_iterations"].sum()
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.parametrize("integrator", ["implicit", "hybrid"])
+def test_default_iterates_where_the_paper_step_gains_energy(tmp_path, integrator, ranks):
+    """On the defaults the paper's step is kept where it gains no energy and iterated elsewhere: on
+    the stiff drape at 1/30 s (10x10, issue 14's scene) the paper's step alone gains up to 0.04 J
+    in a step as the cloth swings; the default keeps it in the first steps, iterates the later
+    ones, and no step's total energy rises"""
+    scene = ["-options_file_yaml", REPO / "meshes" / "stiff_drape.yaml", "-hc_nx", 10, "-hc_ny", 10, "-hc_steps", 15, "-hc_output_every", 1000,
+             "-hc_integrator", integrator]
+
+    def rises(args):
+        result = runs.run(scene + args, ranks, cwd=tmp_path, output=tmp_path / "drape.h5", check=True)
+        with h5py.File(result.output) as f:
+            stats, e0 = f["stats"][:], f.attrs["initial_kinetic_energy"] + f.attrs["initial_potential_energy"]
+        return np.diff(np.concatenate([[e0], stats["kinetic_energy"] + stats["potential_energy"]])), stats, abs(e0)
+
+    paper, _, _ = rises(["-hc_newton_its", 1])
+    assert paper.max() > 1e-2
+    default, stats, scale = rises([])
+    assert (default <= 1e-10 * scale).all(), default
+    assert (stats["newton_iterations"] == 1).any() and (stats["newton_iterations"] > 1).any()
+    assert (stats["newton_residual"][stats["newton_iterations"] == 1] == 0).all()  # kept unmeasured
 
 
 @pytest.mark.parametrize("option, value, message", [

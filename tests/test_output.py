@@ -135,7 +135,7 @@ def test_stats_table(small_run):
     fields = ["step", "time", "kinetic_energy", "potential_energy", "implicit_particles", "subregions", "largest_subregion", "crossing_subregions",
               "ksp_iterations", "ksp_residual", "ksp_reason", "newton_iterations", "newton_residual", "contacts", "ksp_fallbacks", "wall_seconds",
               "solver", "solver_estimate", "implicit_rows_min", "implicit_rows_max", "rebalance_seconds",
-              "subregions_rank_min", "subregions_rank_max", "stiff_subregions"]
+              "subregions_rank_min", "subregions_rank_max", "stiff_subregions", "external_work"]
     with h5py.File(out, "r") as f:
         stats = f["stats"][()]
     assert list(stats.dtype.names) == fields

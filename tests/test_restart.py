@@ -174,7 +174,7 @@ BAD_RESTARTS = {
     "another wind": (["-hc_restart", "ck.h5", "-hc_wind_velocity", "3,1,1"], ["-hc_wind_velocity 3,1,0 there, 3,1,1 here"]),
     "another output cadence": (["-hc_restart", "ck.h5", "-hc_output_every", 5, "-hc_checkpoint_every", 5],
                                ["-hc_output_every 10 there, 5 here"]),
-    "another newton": (["-hc_restart", "ck.h5", "-hc_newton_its", 3], ["-hc_newton_its 1 there, 3 here"]),
+    "another newton": (["-hc_restart", "ck.h5", "-hc_newton_its", 3], ["-hc_newton_its 20 there, 3 here"]),
 }
 
 

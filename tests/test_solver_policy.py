@@ -44,11 +44,12 @@ def test_soft_scene_keeps_the_steps_own_solver(tmp_path, integrator):
 @pytest.mark.parametrize("integrator", ["hybrid", "implicit"])
 def test_stiff_scene_goes_to_the_stiff_solver(tmp_path, integrator):
     """The stiff drape at 1/30 s: SOR would take thousands of sweeps, CG + Jacobi hundreds; every step is predicted
-    past -hc_solver_its and solved by the stiff KSP (Cholesky at this size: one iteration)"""
+    past -hc_solver_its and solved by the stiff KSP (Cholesky at this size: one iteration per
+    linearisation, the paper's and those of the steps it would gain energy in)"""
     stats, _, _ = run(tmp_path, STIFF + ["-hc_integrator", integrator])
     assert (stats["solver"] == PREDICTED).all()
     assert (stats["solver_estimate"] > 200).all()  # -hc_solver_its
-    assert (stats["ksp_iterations"] == 1).all() and (stats["ksp_fallbacks"] == 0).all()
+    assert (stats["ksp_iterations"] == stats["newton_iterations"]).all() and (stats["ksp_fallbacks"] == 0).all()
 
 
 def test_choice_follows_the_rule_step_by_step(tmp_path):

@@ -44,12 +44,12 @@ from hycloth import runs, stability
 from conftest import TIMEOUT, petsc_error_message
 
 H = 1 / 30
-ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor": 1e-6, "hybrid-default": 1e-6, "implicit-newton": 1e-6, "hybrid-newton": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
+ENERGY_TOL = {"implicit": 1e-6, "hybrid": 1e-6, "hybrid-sor": 1e-6, "hybrid-default": 1e-6, "implicit-paper": 1e-6, "hybrid-paper": 1e-6, "implicit-project": 1e-6, "hybrid-project": 1e-6, "hybrid-sor-warn": 1e-6, "explicit-safe": 1e-3}
 DRIVER = Path(__file__).resolve().parent / "stability_driver.py"
 
-# Newton iterations on backward Euler (src/integrators/newton.c) for the steps that move the cloth by about its
-# spacing, where the paper's single linearisation cannot see what the step does (finding 5)
-NEWTON = ["-hc_newton_its", 20]
+# the paper's single linearisation: the default iterates it (Newton on backward Euler, src/integrators/newton.c)
+# in the steps where it gains energy, those that move the cloth by about its spacing (finding 5)
+PAPER = ["-hc_newton_its", 1]
 INTEGRATOR_ARGS = {
     "implicit": ["-hc_integrator", "implicit"],
     "hybrid": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG,
@@ -57,8 +57,8 @@ INTEGRATOR_ARGS = {
     "hybrid-sor": ["-hc_integrator", "hybrid", "-hc_solver", "ksp"],  # the paper's SOR every step, the CG fallback
     "hybrid-sor-alone": ["-hc_integrator", "hybrid", "-hc_solver", "ksp", "-hc_ksp_fallback", "none"],
     "hybrid-sor-warn": ["-hc_integrator", "hybrid", "-hc_solver", "ksp", "-hc_ksp_fallback", "none", "-hc_ksp_fail", "warn"],
-    "implicit-newton": ["-hc_integrator", "implicit"] + NEWTON,
-    "hybrid-newton": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG + NEWTON,
+    "implicit-paper": ["-hc_integrator", "implicit"] + PAPER,
+    "hybrid-paper": ["-hc_integrator", "hybrid"] + stability.HYBRID_CG + PAPER,
     "implicit-project": ["-hc_integrator", "implicit", "-hc_contact", "project"],
     "hybrid-project": ["-hc_integrator", "hybrid", "-hc_contact", "project"] + stability.HYBRID_CG,
     "explicit": ["-hc_integrator", "explicit"],
@@ -218,8 +218,8 @@ CASES = [
          drape() + FREE + ["-hc_dt", 1e-2, "-hc_steps", 200, "-hc_output_every", 10], {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"},
          strain="energy", python_state={"state": "random_velocity", "amplitude": 5.0}),
     Case("random_velocity_h30", "The same at h = 1/30 s: neighbours move up to 3 spacings apart per step. The step is linearised at its start, where a spring at its rest length has no stiffness across it, so it cannot see the stretch sqrt(L^2 + d^2) - L of ends moved d across it: the first step gains energy (finding 5).",
-         "bounded with the paper's single linearisation; with -hc_newton_its 20 stable, E(0) from the state set, strain within the energy bound.",
-         drape() + FREE, {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable"},
+         "stable on the defaults (the step iterated where it gains energy), E(0) from the state set, strain within the energy bound; with the paper's single linearisation (-hc_newton_its 1) the total-energy check stops it.",
+         drape() + FREE, {"implicit": "stable", "hybrid": "stable", "implicit-paper": "blow-up", "hybrid-paper": "blow-up"},
          strain="energy", python_state={"state": "random_velocity", "amplitude": 5.0}),
     Case("degenerate_1e-13", "The drape shrunk to 1e-13 of its size (-hc_initial_stretch 1e-13): every spring shorter than 1e-12 of its rest length, so without direction, force or Jacobian, until gravity pulls the free particles off the pins.",
          "stable; strain within the energy bound (the springs' initial energy is released).",
@@ -236,17 +236,17 @@ CASES = [
          drape() + WIND + ["-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 1], {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"},
          energy="wind", strain="energy"),
     Case("wind_gusts_h30", "The same at h = 1/30 s: the wind's first steps push the flat flag 10 cm and more across its own springs in a step, which the linearised step cannot see (finding 5).",
-         "bounded with the paper's single linearisation; with -hc_newton_its 20 stable with the wind bound, strain within the energy bound.",
-         drape() + WIND + ["-hc_output_every", 1], {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable"},
+         "stable with the wind bound on the defaults (the step iterated where it gains energy), strain within the energy bound; with the paper's single linearisation (-hc_newton_its 1) the total-energy check stops it.",
+         drape() + WIND + ["-hc_output_every", 1], {"implicit": "stable", "hybrid": "stable", "implicit-paper": "blow-up", "hybrid-paper": "blow-up"},
          energy="wind", strain="energy"),
     Case("fast_pins", "The drape pulled by its pins at (10, 0, 5) m/s (-hc_pin_velocity), 2 s at h = 1/30 s: the pins travel 22 m.",
          "stable in the pins' frame; strain within the energy bound (in that frame).",
          drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_output_every", 1],
          {"implicit": "stable", "hybrid": "stable", "explicit": "blow-up"}, energy="pin frame", strain="energy"),
     Case("fast_pins_h100", "The same at h = 1e-2 s: the pins move 11 cm, the spacing, across their column springs in the first step, which the linearised step cannot see (finding 5); at 1/30 s its stronger numerical damping hides it, at 3e-3 s and below the step is small enough.",
-         "bounded with the paper's single linearisation; with -hc_newton_its 20 stable in the pins' frame, strain within the energy bound (in that frame).",
+         "stable in the pins' frame on the defaults (the step iterated where it gains energy), strain within the energy bound (in that frame); bounded with the paper's single linearisation (-hc_newton_its 1), whose gain is below the total-energy check's 1 S.",
          drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 1],
-         {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable"}, energy="pin frame", strain="energy"),
+         {"implicit": "stable", "hybrid": "stable", "implicit-paper": "bounded", "hybrid-paper": "bounded"}, energy="pin frame", strain="energy"),
     Case("fast_pins_h3e-3", "The same at h = 3e-3 s (3 cm per step), 0.45 s.",
          "stable in the pins' frame; strain within the energy bound.", drape() + ["-hc_pin_velocity", ",".join(map(str, PIN_VELOCITY)), "-hc_dt", 3e-3, "-hc_steps", 150, "-hc_output_every", 1],
          {"implicit": "stable", "hybrid": "stable"}, energy="pin frame", strain="energy"),
@@ -259,17 +259,17 @@ CASES = [
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", 1e-2, "-hc_steps", 100, "-hc_output_every", 2] + SPHERE,
          {"implicit": "stable", "hybrid": "stable"}, strain="energy", clearance=sphere_and_floor),
     Case("impact_sphere_h30", "The same drop at h = 1/30 s (7 cm per step at contact, most of the spacing).",
-         "stable with the contact inside the solve (the default -hc_contact solve), strain within the energy bound; bounded with -hc_contact project, whose projection out of the ball after the step gains energy here (finding 2); no particle inside the ball or the floor either way.",
+         "stable with the contact inside the solve (the default -hc_contact solve), strain within the energy bound; with -hc_contact project, whose projection out of the ball after the step gains energy here (finding 2), the total-energy check stops it; no particle inside the ball or the floor either way.",
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", H, "-hc_steps", 30, "-hc_output_every", 1] + SPHERE,
-         {"implicit": "stable", "hybrid": "stable", "implicit-project": "bounded", "hybrid-project": "bounded"}, strain="energy", clearance=sphere_and_floor),
+         {"implicit": "stable", "hybrid": "stable", "implicit-project": "blow-up", "hybrid-project": "blow-up"}, strain="energy", clearance=sphere_and_floor),
     Case("impact_box", "A flat free 10x10 cloth under 100 m/s^2 gravity hitting a table (a box) 0.5 m below at 10 m/s, a floor below, 0.6 s at h = 1e-3 s (1 cm per step).",
          "stable; no particle inside the table or the floor; strain within the energy bound.",
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", 1e-3, "-hc_steps", 600, "-hc_output_every", 20] + BOX,
          {"implicit": "stable", "hybrid": "stable"}, strain="energy", clearance=box_and_floor),
     Case("impact_box_h30", "The same impact at h = 1/30 s (33 cm per step, most of the table's height): the cloth beyond the table's edge falls 33 cm in the step its middle stops, across the springs over the edge (finding 5).",
-         "stable with the contact in the solve and -hc_newton_its 20, strain within the energy bound; bounded with the paper's single linearisation, and with -hc_contact project (finding 2); no particle inside the table or the floor either way.",
+         "stable on the defaults (the contact in the solve, the step iterated where it gains energy), strain within the energy bound; with the paper's single linearisation (-hc_newton_its 1), and with -hc_contact project (finding 2), the total-energy check stops it; no particle inside the table or the floor either way.",
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", H, "-hc_steps", 18, "-hc_output_every", 1] + BOX,
-         {"implicit": "bounded", "hybrid": "bounded", "implicit-newton": "stable", "hybrid-newton": "stable", "implicit-project": "bounded"},
+         {"implicit": "stable", "hybrid": "stable", "implicit-paper": "blow-up", "hybrid-paper": "blow-up", "implicit-project": "blow-up"},
          strain="energy", clearance=box_and_floor),
     Case("long_rest", "An 8x8 damped drape (k_s 200, k_c 2000, k_d 0.05) hanging from its corners for 10,000 steps of 1/30 s (333 s).",
          "stable; strain <= 2; from step 5000 to 10000 the energy never rises by more than 1e-10 S, no particle moves more than 1e-9 m, and the kinetic energy ends below 1e-12 S.",
@@ -471,7 +471,7 @@ def check_loud_failure(case, integrator, m, outcome, solve):
     if solve:
         found = re.search(r"Step (\d+) \(t = [^)]*\): the linear solve failed, DIVERGED_ITS", message)
     else:
-        found = re.search(r"Step (\d+) \(t = [^)]*\): (the kinetic energy .* above the bound|the state is no longer finite).*(kappa = [\d.e+-]+ at particle \d+|kappa is [\d.e+-]+, at particle \d+)", message)
+        found = re.search(r"Step (\d+) \(t = [^)]*\): (the kinetic energy .* above the bound|the total energy .* rose to .* can explain|the state is no longer finite|the energy is no longer finite).*(kappa = [\d.e+-]+ at particle \d+|kappa is [\d.e+-]+, at particle \d+)", message)
     if not found:
         failures.append(f"no message naming the step{'' if solve else ' and the particle'}: {message[:600]}")
         return

@@ -55,6 +55,7 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  subregions_rank_min
         PetscInt  subregions_rank_max
         PetscInt  stiff_subregions
+        PetscReal external_work
         PetscReal rebalance_seconds
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)

@@ -148,6 +148,7 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   /* everything made for the old partition */
   if (cloth->ops->destroy) PetscCall(cloth->ops->destroy(cloth));
   PetscCall(ClothNewtonReset(cloth->newton));
+  PetscCall(ClothWorkReset(cloth->blowup));
   PetscCall(ClothSystemReset(cloth->system));
   PetscCall(ClothContactTearDown(cloth));
   PetscCall(ClothSplitReset(cloth));

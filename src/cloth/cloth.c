@@ -383,6 +383,12 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   }
   /* after a failed run the file may fail to close too: everything else is freed all the same */
   if (c->out) ierr = ClothOutputClose(c, PETSC_FALSE);
+  /* a checkpoint whose write failed is left open (its .tmp name tells it is not one): HDF5's
+     collective flush at its close goes out of step between ranks whose writes failed differently,
+     and hangs; the caller ends the run as a kill would (main.c) */
+  if (!ierr && c->run.checkpoint_open)
+    ierr = PetscError(PetscObjectComm((PetscObject)c), __LINE__, PETSC_FUNCTION_NAME, __FILE__, PETSC_ERR_FILE_WRITE, PETSC_ERROR_INITIAL,
+                      "-hc_checkpoint %s: its write failed and the file is left open, so that closing it cannot hang the ranks", c->run.checkpoint);
   if (c->ops->destroy) PetscCall(c->ops->destroy(c));
   PetscCall(ClothMeshDestroy(&c->mesh));
   PetscCall(ClothDistributeReset(c));

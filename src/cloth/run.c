@@ -56,6 +56,7 @@ PetscErrorCode ClothStep(Cloth cloth)
     ClothStepReport report;
 
     PetscCall(PetscMemzero(&report, sizeof(report)));
+    PetscCall(ClothWorkBegin(cloth)); /* what wind, drag and moving pins do is counted (work.c) */
     PetscCall(cloth->ops->step(cloth, &report));
     PetscCall(ClothEffectsConstrain(cloth, ClothContactHeld(cloth)));
     /* only here are the run's stats written */
@@ -81,6 +82,8 @@ PetscErrorCode ClothStep(Cloth cloth)
   cloth->time = cloth->step * cloth->dt;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  PetscCall(ClothWorkEnd(cloth));
+  cloth->stats.external_work = cloth->blowup->work_total;
   PetscCall(PetscLogEventEnd(CLOTH_Step, cloth, 0, 0, 0));
   PetscCall(PetscTime(&t1));
   cloth->stats.step         = cloth->step;

@@ -51,6 +51,7 @@ PETSC_INTERN PetscErrorCode ClothEffectsCreate(Cloth);
 PETSC_INTERN PetscErrorCode ClothEffectsRegisteredName(PetscInt, const char **);
 PETSC_INTERN PetscErrorCode ClothEffectsAddForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *, const PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsEnergy(Cloth, const PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothEffectsAddWorkForces(Cloth, const PetscReal *, const PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth, const ClothContactKind *);

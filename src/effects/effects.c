@@ -123,6 +123,20 @@ PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const Pets
   PetscFunctionReturn(0);
 }
 
+/* The forces of the effects that have no potential (wind, drag): the cloth's energy changes by
+   their work (integrators/work.c) */
+PetscErrorCode ClothEffectsAddWorkForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next)
+    if (e->addforces && !e->energy) {
+      PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
+      PetscCall(e->addforces(e, cloth, x, v, f));
+      PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
+    }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsHaveJacobian(Cloth cloth, PetscBool *has)
 {
   PetscFunctionBegin;

@@ -1,14 +1,20 @@
-/* Blow-up detection. After every step the state must be finite and the kinetic energy must stay
-   below -hc_blowup_factor (default 10) times the cloth's energy scale: what it holds at the start
-   (its kinetic and elastic energy) plus what it could gain by falling its own size,
-   m_total 9.81 L, L the diagonal of its initial bounding box, plus, when its pins move at u, the
-   kinetic energy of the whole cloth swinging at 2u behind them, 2 m_total |u|^2 (without it a
-   cloth dragged at 10 m/s was stopped as a blow-up, tests/test_stability.py). A run that breaks either stops with
-   the step, what was measured and what it points to: for an integrator without a system whose
-   largest kappa is above the threshold, the step; else the effects' forces, when the work they do
-   over a tenth of the cloth's size (measured at the start) is above the bound (gravity's over the
-   whole size is inside the scale); else, without a system, neither; else the linearised step. The
-   output keeps every step before it, marked incomplete.
+/* Blow-up detection. After every step the state must be finite, and two energies must stay below
+   their bounds, both in units of the cloth's energy scale S: what it holds at the start (its
+   kinetic and elastic energy) plus what it could gain by falling its own size, m_total 9.81 L, L
+   the diagonal of its initial bounding box, plus, when its pins move at u, the kinetic energy of
+   the whole cloth swinging at 2u behind them, 2 m_total |u|^2 (without it a cloth dragged at
+   10 m/s was stopped as a blow-up, tests/test_stability.py):
+   - the kinetic energy, below -hc_blowup_factor (10) S;
+   - the total energy (kinetic + elastic + gravity), at most -hc_blowup_energy_factor (1) S above
+     the initial energy plus the work done on the cloth from outside its energy (wind, drag, moving
+     pins: work.c). Backward Euler solved to convergence never gains energy; a step that makes
+     energy out of nothing does, even while the cloth hardly moves (stiff springs over-stretched by
+     a linearised step, tests/test_blowup_energy.py).
+   A run that breaks either stops with the step, what was measured and what it points to: for an
+   integrator without a system whose largest kappa is above the threshold, the step; else the
+   effects' forces, when the work they do over a tenth of the cloth's size (measured at the start)
+   is above the bound (gravity's over the whole size is inside the scale); else, without a system,
+   neither; else the linearised step. The output keeps every step before it, marked incomplete.
    The start is checked first, so that no step is blamed for its input: the initial state must be
    finite and no free particle may start inside a collider. */
 #include "integrators.h"
@@ -20,7 +26,8 @@ PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **blowup)
 {
   PetscFunctionBegin;
   PetscCall(PetscNew(blowup));
-  (*blowup)->factor = 10;
+  (*blowup)->factor        = 10;
+  (*blowup)->energy_factor = 1;
   PetscFunctionReturn(0);
 }
 
@@ -30,12 +37,17 @@ PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_blowup_factor",
                              "Stop when the kinetic energy exceeds this many times the cloth's energy scale (docs/options.md)", CLOTH_POSITIVE,
                              &cloth->blowup->factor, NULL));
+  PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_blowup_energy_factor",
+                             "Stop when the total energy rises more than this many times the cloth's energy scale above the initial energy and the "
+                             "work done on the cloth (docs/options.md)",
+                             CLOTH_POSITIVE, &cloth->blowup->energy_factor, NULL));
   PetscFunctionReturn(0);
 }
 
 PetscErrorCode ClothBlowupDestroy(struct _ClothBlowup **blowup)
 {
   PetscFunctionBegin;
+  if (*blowup) PetscCall(ClothWorkReset(*blowup));
   PetscCall(PetscFree(*blowup));
   PetscFunctionReturn(0);
 }
@@ -94,8 +106,10 @@ PetscErrorCode ClothBlowupSetUp(Cloth cloth)
   PetscCall(MPIU_Allreduce(&local[0], &mass, 1, MPIU_REAL, MPIU_SUM, comm));
   PetscCall(MPIU_Allreduce(&local[1], lo, 3, MPIU_REAL, MPIU_MIN, comm));
   PetscCall(MPIU_Allreduce(&local[4], hi, 3, MPIU_REAL, MPIU_MAX, comm));
-  L                           = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
-  cloth->blowup->energy_scale = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
+  L                             = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
+  cloth->blowup->energy_scale   = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
+  cloth->blowup->initial_energy = cloth->stats.kinetic_energy + cloth->stats.potential_energy;
+  cloth->blowup->work_total     = 0;
   /* in the pins' frame the cloth starts at -u, so in ours it can move at up to about 2u */
   if (cloth->layout.npinned_global)
     cloth->blowup->energy_scale += 2 * mass * (PetscSqr(cloth->pins.velocity[0]) + PetscSqr(cloth->pins.velocity[1]) + PetscSqr(cloth->pins.velocity[2]));
@@ -155,21 +169,37 @@ PetscErrorCode ClothBlowupCheck(Cloth cloth)
   const PetscBool      finite = (PetscBool)!PetscIsInfOrNanReal(s->kinetic_energy + s->potential_energy);
   struct _ClothBlowup *b      = cloth->blowup;
   const PetscReal      bound = b->factor * b->energy_scale, threshold = cloth->split->threshold;
+  const PetscReal      energy = s->kinetic_energy + s->potential_energy, allowed = b->initial_energy + b->work_total + b->energy_factor * b->energy_scale;
   const char          *type = ((PetscObject)cloth)->type_name;
   PetscReal            worst[5];
-  char                 what[256], cause[768];
+  char                 what[512], cause[768];
 
   PetscFunctionBegin;
-  if (finite && s->kinetic_energy <= bound) PetscFunctionReturn(0);
+  if (finite && s->kinetic_energy <= bound && energy <= allowed) PetscFunctionReturn(0);
+  if (finite && s->kinetic_energy <= bound) {
+    PetscBool help; /* -help names every effect and skips the start's check of the colliders: their pushing out is no blow-up */
+
+    PetscCall(PetscOptionsHasHelp(NULL, &help));
+    if (help) PetscFunctionReturn(0);
+  }
   PetscCall(WorstParticle(cloth, worst));
-  if (finite)
+  if (finite && s->kinetic_energy > bound)
     PetscCall(PetscSNPrintf(what, sizeof(what), "the kinetic energy %g J is above the bound %g J (-hc_blowup_factor %g)", (double)s->kinetic_energy,
                             (double)bound, (double)b->factor));
+  else if (finite)
+    PetscCall(
+      PetscSNPrintf(what, sizeof(what),
+                    "the total energy (kinetic + elastic + gravity) rose to %g J from %g J at the start, more than the %g J done on the cloth from outside "
+                    "(wind, drag, moving pins) and %g times the energy scale %g J (-hc_blowup_energy_factor) can explain; the kinetic energy is %g J",
+                    (double)energy, (double)b->initial_energy, (double)b->work_total, (double)b->energy_factor, (double)b->energy_scale,
+                    (double)s->kinetic_energy));
   else {
     PetscInt bad, first;
 
     PetscCall(NonFinite(cloth, &bad, &first));
-    PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite (%" PetscInt_FMT " particles, the first %" PetscInt_FMT ")", bad, first));
+    if (bad)
+      PetscCall(PetscSNPrintf(what, sizeof(what), "the state is no longer finite (%" PetscInt_FMT " particles, the first %" PetscInt_FMT ")", bad, first));
+    else PetscCall(PetscSNPrintf(what, sizeof(what), "the energy is no longer finite (the positions and velocities are, but so large that it overflows)"));
   }
   if (!ClothHasSystem(cloth) && worst[0] > threshold) {
     /* the step at which that particle's kappa = (h/m)(k h + 2 kd) meets the threshold */

@@ -74,18 +74,18 @@ PetscErrorCode ClothComputeImplicitForces(Cloth cloth, Vec X, Vec V, Vec F)
   PetscFunctionReturn(0);
 }
 
-/* Kinetic and potential (elastic + effects) energy of the whole cloth, from the current X, V
-   (whose ghosts must be current). Each spring is counted once: by the rank that owns its first end. */
-PetscErrorCode ClothComputeEnergies(Cloth cloth, PetscReal *kinetic, PetscReal *potential)
+/* Kinetic and potential (elastic + effects) energy of the whole cloth at (X, V), whose ghosts must
+   be current. Each spring is counted once: by the rank that owns its first end. */
+PetscErrorCode ClothComputeEnergiesAt(Cloth cloth, Vec X, Vec V, PetscReal *kinetic, PetscReal *potential)
 {
   Vec                Xl;
   const PetscScalar *x, *v;
   PetscReal          e[2] = {0, 0}, g[2];
 
   PetscFunctionBegin;
-  PetscCall(VecGhostGetLocalForm(cloth->X, &Xl));
+  PetscCall(VecGhostGetLocalForm(X, &Xl));
   PetscCall(VecGetArrayRead(Xl, &x));
-  PetscCall(VecGetArrayRead(cloth->V, &v));
+  PetscCall(VecGetArrayRead(V, &v));
   for (PetscInt l = 0; l < cloth->nlocal; l++) e[0] += 0.5 * cloth->mass[l] * (v[3 * l] * v[3 * l] + v[3 * l + 1] * v[3 * l + 1] + v[3 * l + 2] * v[3 * l + 2]);
   for (PetscInt s = 0; s < cloth->springs.n; s++) {
     const PetscInt a = cloth->springs.ends[2 * s], b = cloth->springs.ends[2 * s + 1];
@@ -93,11 +93,19 @@ PetscErrorCode ClothComputeEnergies(Cloth cloth, PetscReal *kinetic, PetscReal *
     if (a < cloth->nlocal) e[1] += ClothSpringEnergy(&x[3 * a], &x[3 * b], cloth->springs.rest[s], cloth->springs.family[s], ClothSpringMaterialOf(cloth, s));
   }
   PetscCall(ClothEffectsEnergy(cloth, x, &e[1]));
-  PetscCall(VecRestoreArrayRead(cloth->V, &v));
+  PetscCall(VecRestoreArrayRead(V, &v));
   PetscCall(VecRestoreArrayRead(Xl, &x));
-  PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  PetscCall(VecGhostRestoreLocalForm(X, &Xl));
   PetscCall(MPIU_Allreduce(e, g, 2, MPIU_REAL, MPIU_SUM, PetscObjectComm((PetscObject)cloth)));
   *kinetic   = g[0];
   *potential = g[1];
+  PetscFunctionReturn(0);
+}
+
+/* The same of the cloth's current state */
+PetscErrorCode ClothComputeEnergies(Cloth cloth, PetscReal *kinetic, PetscReal *potential)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, kinetic, potential));
   PetscFunctionReturn(0);
 }

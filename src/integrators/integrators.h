@@ -42,6 +42,18 @@ struct _ClothBlowup {
   PetscReal        external_work[2];    /* the work the effects' forces at the start do over the cloth's size: all, the largest one's */
   char             external_effect[64]; /* that one's name */
   PetscObjectState initial_state[2];    /* of X and V when the initial energies were computed */
+  /* the total energy's check: it may not rise more than energy_factor times the scale above the
+     initial energy and the work done on the cloth (work.c) */
+  PetscReal        energy_factor;   /* -hc_blowup_energy_factor */
+  PetscReal        initial_energy;  /* kinetic + potential of the initial state */
+  PetscReal        work_total;      /* the work done on the cloth so far in the run */
+  PetscReal        work_step;       /* in the last step */
+  PetscReal        power;           /* of the effects without potential and the moving pins, at the step's start (work.c) */
+  PetscBool        power_known;     /* for the state power_state is of */
+  PetscObjectState power_state[2];  /* of X and V */
+  Vec              work_force;      /* scratch: the total force on pins that move */
+  PetscReal        end_power;       /* the power at the end state of the paper's step newton.c kept */
+  PetscBool        end_power_known; /* this step kept one */
 };
 PETSC_INTERN PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **);
 PETSC_INTERN PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *, Cloth);
@@ -49,9 +61,16 @@ PETSC_INTERN PetscErrorCode ClothBlowupDestroy(struct _ClothBlowup **);
 PETSC_INTERN PetscErrorCode ClothBlowupSetUp(Cloth);
 PETSC_INTERN PetscErrorCode ClothBlowupCheck(Cloth);
 
+/* the work done on the cloth from outside its energy (work.c) */
+PETSC_INTERN PetscErrorCode ClothWorkBegin(Cloth);
+PETSC_INTERN PetscErrorCode ClothWorkOfStep(Cloth, Vec, Vec, PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothWorkEnd(Cloth);
+PETSC_INTERN PetscErrorCode ClothWorkReset(struct _ClothBlowup *);
+
 /* forces and energies (forces.c) */
 PETSC_INTERN PetscErrorCode ClothComputeForces(Cloth, Vec, Vec, Vec);
 PETSC_INTERN PetscErrorCode ClothComputeImplicitForces(Cloth, Vec, Vec, Vec);
 PETSC_INTERN PetscErrorCode ClothComputeEnergies(Cloth, PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothComputeEnergiesAt(Cloth, Vec, Vec, PetscReal *, PetscReal *);
 
 #endif

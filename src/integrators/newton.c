@@ -15,18 +15,30 @@
 
    A step is taken only if it lowers |R| (backtracking: halve it up to NEWTON_HALVINGS times);
    otherwise the iterations stop at the best iterate. They stop when |R| <= -hc_newton_rtol times
-   the reference |h f| + |M v| over the implicit rows. */
+   the reference |h f| + |M v| over the implicit rows.
+
+   The default (issue 16) iterates only where the paper's step needs it: the paper's step is kept
+   when its residual is already below the tolerance, or when it gains no energy, that is when the
+   total energy (kinetic + elastic + gravity) at its end state is at most the step's start energy
+   plus the work done on the cloth in the step (wind, drag, moving pins: work.c). Backward Euler
+   solved to convergence never gains energy; the paper's step gains it where the cloth moves by
+   about its spacing in a step (docs/stability.md, finding 5), and only there do the iterations
+   run. -hc_newton_energy false iterates whenever the residual is above the tolerance. */
 #include "integrators.h"
 #include "split/split.h"
 #include "system/system.h"
 #include "contact/contact.h"
 #include "parallel/parallel.h"
 
-#define NEWTON_HALVINGS 8
+#define NEWTON_HALVINGS    8
+#define NEWTON_ITS_DEFAULT 20
+/* the energy the paper's step may gain, in units of the cloth's energy scale: round-off */
+#define ENERGY_ROUNDOFF 1e-10
 
 struct _ClothNewton {
   PetscInt  max_its; /* -hc_newton_its: linearisations per step, 1 the paper's */
   PetscReal rtol;    /* -hc_newton_rtol */
+  PetscBool energy;  /* -hc_newton_energy: keep the paper's step when it gains no energy */
   Vec       fi0;     /* the implicit part of the forces at the step's start */
   Vec       fk;      /* the residual's forces at the iterate's end state */
   Vec       prev;    /* the last accepted iterate */
@@ -38,8 +50,9 @@ PetscErrorCode ClothNewtonCreate(struct _ClothNewton **newton)
 {
   PetscFunctionBegin;
   PetscCall(PetscNew(newton));
-  (*newton)->max_its = 1;
+  (*newton)->max_its = NEWTON_ITS_DEFAULT;
   (*newton)->rtol    = 1e-4;
+  (*newton)->energy  = PETSC_TRUE;
   PetscFunctionReturn(0);
 }
 
@@ -49,13 +62,17 @@ PetscErrorCode ClothNewtonSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   struct _ClothNewton *newton = cloth->newton;
 
   PetscFunctionBegin;
-  PetscCall(
-    ClothOptionsInt(PetscOptionsObject, comm, "-hc_newton_its",
-                    "Linearisations of each implicit step: 1 is the paper's semi-implicit step; more are Newton iterations on backward Euler (docs/stability.md)",
-                    1, &newton->max_its, NULL));
+  PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_newton_its",
+                            "Linearisations of each implicit step at most: 1 is the paper's semi-implicit step; more are Newton iterations on backward Euler, "
+                            "run where the paper's step gains energy (docs/stability.md)",
+                            1, &newton->max_its, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_newton_rtol",
                              "Newton iterations stop when the backward Euler residual is below this fraction of |h f| + |M v|", CLOTH_NONNEGATIVE,
                              &newton->rtol, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_newton_energy",
+                             "Keep the paper's linearised step when it gains no energy beyond the work done on the cloth (false: iterate whenever the "
+                             "residual is above -hc_newton_rtol)",
+                             &newton->energy, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -66,7 +83,8 @@ PetscErrorCode ClothNewtonView(Cloth cloth, char text[], size_t len)
 
   PetscFunctionBegin;
   if (newton->max_its > 1)
-    PetscCall(PetscSNPrintf(text, len, "Newton iterations on backward Euler, at most %" PetscInt_FMT ", rtol %g", newton->max_its, (double)newton->rtol));
+    PetscCall(PetscSNPrintf(text, len, "the paper's linearisation, then Newton iterations on backward Euler%s, at most %" PetscInt_FMT ", rtol %g",
+                            newton->energy ? " where it gains energy" : "", newton->max_its, (double)newton->rtol));
   else PetscCall(PetscStrncpy(text, "one linearisation (the paper's)", len));
   PetscFunctionReturn(0);
 }
@@ -148,12 +166,45 @@ static PetscErrorCode Reference(Cloth cloth, PetscReal *ref)
   PetscFunctionReturn(0);
 }
 
+/* Whether the step ending at the iterate's end state (Xs, Vs: Residual's) gains no energy beyond
+   the work done on the cloth in it */
+static PetscErrorCode GainsNoEnergy(Cloth cloth, PetscBool *none)
+{
+  struct _ClothNewton *newton = cloth->newton;
+  struct _ClothBlowup *b      = cloth->blowup;
+  PetscReal            k0, p0, k1, p1, work, end;
+
+  PetscFunctionBegin;
+  PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, &k0, &p0));
+  PetscCall(ClothComputeEnergiesAt(cloth, newton->Xs, newton->Vs, &k1, &p1));
+  PetscCall(ClothWorkOfStep(cloth, newton->Xs, newton->Vs, &work, &end));
+  *none              = (PetscBool)(k1 + p1 <= k0 + p0 + work + ENERGY_ROUNDOFF * b->energy_scale);
+  /* kept, this is the step's end state unless a collider moves it: its power is the next step's start's */
+  b->end_power       = end;
+  b->end_power_known = *none;
+  PetscFunctionReturn(0);
+}
+
+/* The end state (Xs, Vs) of the iterate DV, with its ghosts */
+static PetscErrorCode EndState(Cloth cloth, Vec DV)
+{
+  struct _ClothNewton *newton = cloth->newton;
+
+  PetscFunctionBegin;
+  PetscCall(VecWAXPY(newton->Vs, 1.0, DV, cloth->V));
+  PetscCall(VecWAXPY(newton->Xs, cloth->dt, newton->Vs, cloth->X));
+  PetscCall(ClothGhostUpdate(cloth, newton->Xs));
+  PetscCall(ClothGhostUpdate(cloth, newton->Vs));
+  PetscFunctionReturn(0);
+}
+
 /* DV: the paper's solution on entry, the last accepted iterate on exit */
 PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report)
 {
   struct _ClothNewton *newton = cloth->newton;
-  PetscReal            rnorm, ref, trial;
-  PetscInt             its = 1;
+  PetscReal            rnorm, ref = 0, trial;
+  PetscInt             its  = 1;
+  PetscBool            kept = PETSC_FALSE;
 
   PetscFunctionBegin;
   PetscCall(PetscMemzero(report, sizeof(*report)));
@@ -167,6 +218,15 @@ PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report
     PetscCall(VecDuplicate(cloth->X, &newton->Xs));
     PetscCall(VecDuplicate(cloth->X, &newton->Vs));
     PetscCall(VecDuplicate(cloth->F, &newton->Fs));
+  }
+  /* the paper's step stands where it gains no energy; its residual is then not measured (0) */
+  if (newton->energy) {
+    PetscCall(EndState(cloth, DV));
+    PetscCall(GainsNoEnergy(cloth, &kept));
+  }
+  if (kept) {
+    PetscCall(PetscLogEventEnd(CLOTH_Newton, cloth, 0, 0, 0));
+    PetscFunctionReturn(0);
   }
   PetscCall(ClothComputeImplicitForces(cloth, cloth->X, cloth->V, newton->fi0));
   PetscCall(Reference(cloth, &ref));
@@ -205,6 +265,12 @@ PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report
       break;
     }
     rnorm = trial;
+    if (newton->energy) {
+      PetscBool none; /* an iterate that gains no energy ends them too: stability is the point, not the residual */
+
+      PetscCall(GainsNoEnergy(cloth, &none)); /* at Residual's end state of DV */
+      if (none) break;
+    }
   }
   report->iterations = its;
   report->residual   = ref > 0 ? rnorm / ref : rnorm;

@@ -23,7 +23,8 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   hid_t       fapl, fcpl, file;
   PetscMPIInt rank, size;
   int         ranks, failed = 0;
-  double      t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale, stagnated = cloth->system->stagnated_at;
+  double t = cloth->time, dt = cloth->dt, scale = cloth->blowup->energy_scale, stagnated = cloth->system->stagnated_at, initial = cloth->blowup->initial_energy,
+         work = cloth->blowup->work_total;
 
   PetscFunctionBegin;
   PetscCall(ClothPathsCheck(cloth)); /* with -hc_output none, this is the first file the run creates */
@@ -37,7 +38,8 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   H5Pclose(fcpl);
   H5Pclose(fapl);
   PetscCheck(file >= 0, comm, PETSC_ERR_FILE_OPEN, "-hc_checkpoint %s: cannot create %s (does its directory exist, is it writable?)", path, tmp);
-  ranks = size;
+  ranks                      = size;
+  cloth->run.checkpoint_open = PETSC_TRUE; /* until it is closed: an error in between leaves it open (ClothDestroy) */
   PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "format", CHECKPOINT_FORMAT));
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "step", H5T_NATIVE_PETSCINT, &cloth->step));
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "time", H5T_NATIVE_DOUBLE, &t));
@@ -54,6 +56,11 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "settings", cloth->run.settings));
   PetscCall(ClothH5WriteNatural(cloth, tmp, file, "position", cloth->X));
   PetscCall(ClothH5WriteNatural(cloth, tmp, file, "velocity", cloth->V));
+  /* the total-energy check's balance (blowup.c), after the state: a disk that fills in the state's
+     datasets fails there as before, where the ranks fail alike */
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "initial_energy", H5T_NATIVE_DOUBLE, &initial));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "work_done", H5T_NATIVE_DOUBLE, &work));
+  cloth->run.checkpoint_open = PETSC_FALSE;
   ClothH5Check(cloth, H5Fclose(file), tmp, "close the file");
   /* on disk before it replaces the last good one; the rename is atomic */
   if (!rank) {
@@ -160,6 +167,17 @@ static PetscErrorCode RestartReadFile(Cloth cloth, hid_t file)
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothGhostUpdate(cloth, cloth->V));
   PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  /* the total-energy check goes on from the run's start (a checkpoint from before it: from here) */
+  cloth->blowup->initial_energy = cloth->stats.kinetic_energy + cloth->stats.potential_energy;
+  cloth->blowup->work_total     = 0;
+  if (H5Aexists(file, "initial_energy") > 0) {
+    double initial, work;
+
+    PetscCall(ClothH5ReadAttribute(cloth, path, file, "initial_energy", H5T_NATIVE_DOUBLE, &initial));
+    PetscCall(ClothH5ReadAttribute(cloth, path, file, "work_done", H5T_NATIVE_DOUBLE, &work));
+    cloth->blowup->initial_energy = initial;
+    cloth->blowup->work_total     = work;
+  }
   cloth->stats.step = step;
   cloth->stats.time = cloth->time;
   PetscCall(PetscInfo(cloth, "Restarted from %s at step %" PetscInt_FMT "\n", path, step));

@@ -28,6 +28,7 @@ typedef struct {
   int    implicit_rows_min, implicit_rows_max;
   double rebalance_seconds;
   int    subregions_rank_min, subregions_rank_max, stiff_subregions;
+  double external_work;
 } StatsRow;
 
 struct _ClothOutput {
@@ -161,6 +162,7 @@ static hid_t StatsType(void)
   STATS_FIELD(subregions_rank_min, H5T_NATIVE_INT);
   STATS_FIELD(subregions_rank_max, H5T_NATIVE_INT);
   STATS_FIELD(stiff_subregions, H5T_NATIVE_INT);
+  STATS_FIELD(external_work, H5T_NATIVE_DOUBLE);
 #undef STATS_FIELD
   return type;
 }
@@ -516,6 +518,7 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->subregions_rank_min = (int)s->subregions_rank_min;
   row->subregions_rank_max = (int)s->subregions_rank_max;
   row->stiff_subregions    = (int)s->stiff_subregions;
+  row->external_work       = s->external_work;
   PetscFunctionReturn(0);
 }
 

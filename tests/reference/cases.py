@@ -19,6 +19,10 @@ STEPS = 100
 # the implicit rows, issue 15, moves flag_hem's hem between the ranks: SOR is block Jacobi across
 # them, so its trajectory at 2 ranks moves by the solver's tolerance, 4e-9)
 SOLVER = ["-hc_solver", "ksp", "-hc_partition_weights", "none"]
+# and the step before issue 16: the paper's single linearisation (or -hc_newton_its N iterating by the
+# residual alone), and the kinetic-energy check alone (the total-energy check stops the unstable
+# explicit runs here, drape_32x32 and hanging, at step 16)
+STEP = ["-hc_newton_energy", "false", "-hc_blowup_energy_factor", "1e6"]
 
 
 def scene(name):
@@ -64,4 +68,4 @@ def cases():
     # the references were made before the solver policy (issue 14): they run with the solve they were
     # made with, each integrator's own KSP every step; the policy's trajectories are checked against
     # the exactly solved step in tests/test_solver_policy.py
-    return {name: (ranks, args + SOLVER) for name, (ranks, args) in out.items()}
+    return {name: (ranks, args + SOLVER + STEP + ([] if "-hc_newton_its" in args else ["-hc_newton_its", "1"])) for name, (ranks, args) in out.items()}

@@ -1,0 +1,134 @@
+/* The work done on the cloth from outside its energy: by the effects that have no potential (wind,
+   drag) and by pins that move. Their power at a state (X, V) is
+     P = sum over free particles of f_i . v_i + sum over pinned ones of -F_i . u,
+   f_i the forces of those effects, F_i the springs' and effects' force on a pinned particle moving
+   at u (the pin holds it with -F_i). A step is credited with h max(P_start, P_end): backward Euler
+   meets its energy inequality with the end state's forces (h P_end for the pins), a wind evaluated
+   at the start does its work with the start's force, and a step is never credited with more than
+   the larger of the two powers over its whole length (the start's force times the end's velocity,
+   tried first, let the first gusts of a flag at 1/30 s gain 0.4 S above the wind's largest possible
+   work, tests/test_stability.py). The total-energy check (blowup.c) and the acceptance of the
+   paper's linearised step (newton.c) count it. */
+#include "integrators.h"
+#include "effects/effect.h"
+#include "parallel/parallel.h"
+
+static PetscBool PinsMove(Cloth cloth)
+{
+  return (PetscBool)(cloth->layout.npinned_global && (cloth->pins.velocity[0] || cloth->pins.velocity[1] || cloth->pins.velocity[2]));
+}
+
+/* Whether anything in the scene does such work */
+static PetscBool WorkDone(Cloth cloth)
+{
+  PetscBool active = PinsMove(cloth);
+
+  for (ClothEffect e = cloth->effects; e; e = e->next) active = (PetscBool)(active || (e->addforces && !e->energy));
+  return active;
+}
+
+/* P at (X, V) (their ghosts are updated) */
+static PetscErrorCode Power(Cloth cloth, Vec X, Vec V, PetscReal *power)
+{
+  struct _ClothBlowup *b = cloth->blowup;
+  Vec                  Xl, Vl;
+  const PetscScalar   *x, *v, *F;
+  PetscReal           *f, local = 0;
+
+  PetscFunctionBegin;
+  if (!b->work_force) PetscCall(VecDuplicate(cloth->F, &b->work_force));
+  /* the total force, for the pins' (it updates the ghosts) */
+  if (PinsMove(cloth)) PetscCall(ClothComputeForces(cloth, X, V, b->work_force));
+  else {
+    PetscCall(ClothGhostUpdate(cloth, X));
+    PetscCall(ClothGhostUpdate(cloth, V));
+  }
+  PetscCall(PetscCalloc1(3 * cloth->nlocal, &f));
+  PetscCall(VecGhostGetLocalForm(X, &Xl));
+  PetscCall(VecGhostGetLocalForm(V, &Vl));
+  PetscCall(VecGetArrayRead(Xl, &x));
+  PetscCall(VecGetArrayRead(Vl, &v));
+  PetscCall(ClothEffectsAddWorkForces(cloth, x, v, f));
+  PetscCall(VecGetArrayRead(b->work_force, &F));
+  for (PetscInt l = 0; l < cloth->nlocal; l++)
+    for (PetscInt c = 0; c < 3; c++)
+      local += cloth->pinned[l] ? (PinsMove(cloth) ? -PetscRealPart(F[3 * l + c]) * v[3 * l + c] : 0) : f[3 * l + c] * v[3 * l + c];
+  PetscCall(VecRestoreArrayRead(b->work_force, &F));
+  PetscCall(VecRestoreArrayRead(Vl, &v));
+  PetscCall(VecRestoreArrayRead(Xl, &x));
+  PetscCall(VecGhostRestoreLocalForm(V, &Vl));
+  PetscCall(VecGhostRestoreLocalForm(X, &Xl));
+  PetscCall(PetscFree(f));
+  PetscCallMPI(MPIU_Allreduce(&local, power, 1, MPIU_REAL, MPIU_SUM, PetscObjectComm((PetscObject)cloth)));
+  PetscFunctionReturn(0);
+}
+
+/* At the step's start: the power there (the last step's end power, unless the state was changed
+   since, as Python may) */
+PetscErrorCode ClothWorkBegin(Cloth cloth)
+{
+  struct _ClothBlowup *b = cloth->blowup;
+  PetscObjectState     x, v;
+  PetscBool            same;
+
+  PetscFunctionBegin;
+  b->work_step       = 0;
+  b->end_power_known = PETSC_FALSE;
+  if (!WorkDone(cloth)) PetscFunctionReturn(0);
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &x));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &v));
+  /* every rank decides alike (a state changed on one rank only, as a checkpoint's read can) */
+  same = (PetscBool)(b->power_known && x == b->power_state[0] && v == b->power_state[1]);
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &same, 1, MPIU_BOOL, MPI_LAND, PetscObjectComm((PetscObject)cloth)));
+  if (same) PetscFunctionReturn(0);
+  PetscCall(Power(cloth, cloth->X, cloth->V, &b->power));
+  b->power_known = PETSC_TRUE;
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &b->power_state[0]));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &b->power_state[1]));
+  PetscFunctionReturn(0);
+}
+
+/* The work of this step if it ends at (X, V); *end (if given): the power there */
+PetscErrorCode ClothWorkOfStep(Cloth cloth, Vec X, Vec V, PetscReal *work, PetscReal *end)
+{
+  PetscReal power = 0;
+
+  PetscFunctionBegin;
+  *work = 0;
+  if (WorkDone(cloth)) {
+    PetscCall(Power(cloth, X, V, &power));
+    *work = cloth->dt * PetscMax(cloth->blowup->power, power);
+  }
+  if (end) *end = power;
+  PetscFunctionReturn(0);
+}
+
+/* After the step: its work, added to the run's; its end power is the next step's start's */
+PetscErrorCode ClothWorkEnd(Cloth cloth)
+{
+  struct _ClothBlowup *b = cloth->blowup;
+  PetscReal            end;
+  PetscBool            colliders;
+
+  PetscFunctionBegin;
+  if (!WorkDone(cloth)) PetscFunctionReturn(0);
+  PetscCall(ClothEffectsHaveColliders(cloth, &colliders));
+  if (b->end_power_known && !colliders) { /* the step ended where newton.c measured it */
+    end          = b->end_power;
+    b->work_step = cloth->dt * PetscMax(b->power, end);
+  } else PetscCall(ClothWorkOfStep(cloth, cloth->X, cloth->V, &b->work_step, &end));
+  b->work_total += b->work_step;
+  b->power = end;
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &b->power_state[0]));
+  PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &b->power_state[1]));
+  PetscFunctionReturn(0);
+}
+
+/* The vector of the ranks' particles (a repartition makes it again); the run's work stays */
+PetscErrorCode ClothWorkReset(struct _ClothBlowup *b)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDestroy(&b->work_force));
+  b->power_known = PETSC_FALSE;
+  PetscFunctionReturn(0);
+}
