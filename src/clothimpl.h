@@ -90,7 +90,7 @@ typedef struct {
   PetscInt  output_every;
   char      checkpoint[PETSC_MAX_PATH_LEN]; /* -hc_checkpoint: empty for none */
   PetscInt  checkpoint_every;
-  PetscBool checkpoint_open; /* a checkpoint's write failed with its file open: closing it would hang HDF5's collective flush */
+  PetscBool checkpoint_open;             /* a checkpoint's write failed with its file open: closing it would hang HDF5's collective flush */
   char      restart[PETSC_MAX_PATH_LEN]; /* -hc_restart: empty for a fresh start */
   PetscInt  restart_step;                /* the step it resumed from, -1 for none */
   char     *settings;                    /* the value of every option read, "key value" lines (options.c), kept in checkpoints */
