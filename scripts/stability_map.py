@@ -137,7 +137,8 @@ def suite_section(workdir):
     lines = ["## The stability suite", "",
              "`tests/test_stability.py` runs each hard case below at 1 and 2 MPI ranks (with the map's tests, about "
              "4 minutes on 2 cores). For `implicit` and `hybrid` (the hybrid's solves by CG, finding 1; "
-             "`-newton`: with `-hc_newton_its 20`, finding 5; `-project`: with `-hc_contact project`, finding 2; `hybrid-sor`: "
+             "their default step, the paper's iterated where it gains energy, finding 5; `-paper`: the paper's single "
+             "linearisation, `-hc_newton_its 1`; `-project`: with `-hc_contact project`, finding 2; `hybrid-sor`: "
              "the hybrid's default solver, SOR with its CG fallback; `-alone`: without the fallback) each case asserts "
              "its criterion: the run completes, everything stays finite, the total energy (kinetic + elastic + gravity) "
              "never exceeds its bound, the structural strain (length / rest length) stays bounded and no particle is inside "
@@ -151,7 +152,8 @@ def suite_section(workdir):
              "over the frames written before it stopped). Min clearance: the closest any free particle came to a "
              "collider's surface beyond its thickness (negative is inside; -1e-16 is round-off). A \"bounded\" case "
              "is past what the method guarantees: it completes (so the blow-up detection found its kinetic "
-             "energy below 10 S after every step), stays finite, never enters a collider and its strain stays "
+             "energy below 10 S and its total energy at most 1 S above the initial energy and the work done on it "
+             "after every step, finding 3), stays finite, never enters a collider and its strain stays "
              "below 10; its energy gain is measured, not asserted (findings 2 and 5). The detailed definitions "
              "are the docstring of `tests/test_stability.py`.", ""]
     for case in suite.CASES:

@@ -68,7 +68,8 @@ INTEGRATOR_ARGS = {
 EXPECTATIONS = {"stable": "stable, bounds hold", "blow-up": "blow-up detected loudly", "solve fails": "solve fails loudly",
                 "bounded": "bounded (energy bound: a finding)"}
 # "bounded", for a case past what the method guarantees (its description says why): it completes
-# every step, so the blow-up detection found its kinetic energy below 10 S after each one; it stays
+# every step, so the blow-up detection found its kinetic energy below 10 S and its total energy at most 1 S above
+# the initial energy and the work done on the cloth after each one; it stays
 # finite, never enters a collider, and its strain stays below BOUNDED_STRAIN. Its energy bound is
 # not asserted: how far it is exceeded is measured (docs/stability.md)
 BOUNDED_STRAIN = 10.0
@@ -299,34 +300,44 @@ FINDINGS = [
     "the ball's projection alone added 6.7 J, 2.4 S, over 4 steps): the ball at 1/30 s +1.99 S, the table +0.45 S. "
     "With the contact inside the implicit solve (`-hc_contact solve`, now the default; Baraff-Witkin's filtered "
     "system, docs/effects.md) the ball at 1/30 s stays 0.004 S below its initial energy. The table at 1/30 s "
-    "still gained 1.57 S with the single linearisation: the cloth beyond its edge falls 33 cm in the step its "
-    "middle stops, across the springs over the edge (finding 5); with `-hc_newton_its 20` it stays 0.039 S "
-    "below. No particle is ever inside a collider, either way. Pushing a particle out of the box through the "
+    "gained 1.57 S with the paper's single linearisation: the cloth beyond its edge falls 33 cm in the step its "
+    "middle stops, across the springs over the edge (finding 5); the default now iterates such steps and stays "
+    "below its bound (table above), and the total-energy check (finding 3) stops the projection's gains and the "
+    "single linearisation's. No particle is ever inside a collider, either way. Pushing a particle out of the box through the "
     "face it came in by rather than the nearest one was tried and measured worse (2 S at 1/30 s).",
     "3. **The blow-up detection and energy that comes in from outside.** Its bound is 10 times the cloth's "
     "energy scale, m_total 9.81 L for a cloth at rest. A cloth dragged by its pins at 10 m/s was stopped as a "
     "blow-up after 0.2 s at h = 1e-3 s: fixed, the scale now counts 2 m_total |u|^2 for pins moving at u "
     "(`src/integrators/blowup.c`). Still flagged: a cloth falling freely for about 2 s (about 10 times its size; the impact "
-    "cases have a floor), and a free cloth blown up to the speed of a strong wind.",
+    "cases have a floor), and a free cloth blown up to the speed of a strong wind. Energy made out of nothing "
+    "while the cloth hardly moves escaped it: a 16x16 cloth with k_s 1e8, k_c 1e9 at 1/24 s went from -0.98 J "
+    "to 9.8 J in its first step with 0.01 J of kinetic energy (issue 16). A second check now bounds the total "
+    "energy (kinetic + elastic + gravity): it may rise at most `-hc_blowup_energy_factor` (1) S above the "
+    "initial energy plus the work done on the cloth from outside its energy, by wind, drag and moving pins "
+    "(`src/integrators/work.c`, stats `external_work`). It stops that cloth at step 1 with the paper's step "
+    "(`tests/test_blowup_energy.py`), the unstable explicit rows here earlier than the kinetic check did, and "
+    "the paper's single linearisation and `-hc_contact project` where they gain more than 1 S.",
     "4. **A state set from Python after set-up (fixed).** The output's `initial_kinetic_energy` and "
     "`initial_potential_energy` and the blow-up detection's energy scale were those of the state at set-up, "
     "not of velocities or positions set from Python before the first step. The first step or run now "
     "recomputes them when the positions or velocities changed since (their PetscObjectState; "
     "`test_a_state_set_from_python_is_the_runs_initial_state`). The suite still takes E(0) from the first "
     "output frame for those cases, which now agrees.",
-    "5. **The linearised step and large relative motion (an option fixes it).** The paper's semi-implicit "
+    "5. **The linearised step and large relative motion (fixed on the defaults).** The paper's semi-implicit "
     "step linearises the forces at the start of the step (one Newton iteration of backward Euler). A spring at "
     "its rest length has no stiffness across itself there, so a step that moves its ends a distance d across "
     "it cannot see the stretch sqrt(L^2 + d^2) - L it makes, and the energy rises. Random velocities of 5 m/s "
     "at 1/30 s (neighbours 3 spacings apart per step): +3.4 S in the first step (`random_velocity_h30`); the "
     "flag's first gusts at 1/30 s: up to 9.4 S above the wind's work bound (`wind_gusts_h30`); pins at 11 m/s "
-    "at 1e-2 s: +0.01 to 0.02 S in the first step (`fast_pins_h100`). At steps where the relative motion per "
-    "step is below about the spacing the bounds hold (`random_velocity`, `wind_gusts` at 1e-2 s, "
-    "`fast_pins_h3e-3`). `-hc_newton_its N` (src/integrators/newton.c) iterates the step to backward Euler: each "
-    "iteration relinearises at the last iterate's end state and solves the same system, with a backtracking "
-    "line search, until the residual is below `-hc_newton_rtol` (1e-4). With N = 20 the three cases meet "
-    "their bounds (-0.42 S, -1.14 S and -0.08 S), at about ten times the KSP iterations of those steps. "
-    "The default stays the paper's single linearisation.",
+    "at 1e-2 s: +0.01 to 0.02 S in the first step (`fast_pins_h100`); the stiff drape of issue 14 at 1/30 s "
+    "gains up to 0.3 S in a step as it swings (docs/energy.md). The default step (issue 16, "
+    "`src/integrators/newton.c`) keeps the paper's solution where its end state's total energy is at most the "
+    "start's plus the work done on the cloth in the step, and elsewhere iterates it to backward Euler (each "
+    "iteration relinearised at the last iterate's end state, with a backtracking line search) until an "
+    "iterate gains no energy or the residual is below `-hc_newton_rtol`, at most `-hc_newton_its` (20) "
+    "linearisations. Every hard case now meets its bound on the defaults; the `-paper` rows "
+    "(`-hc_newton_its 1`) show the paper's step alone, stopped by the total-energy check (finding 3) where it "
+    "gains more than 1 S. On the paper's own scenes no step is iterated (docs/energy.md).",
     "6. **The stiff compression's kink (fixed).** A stretched structural spring that the step compresses was "
     "linearised with the stretched side's k, ten times softer than k_c: the step compressed it as if soft and "
     "the energy, counted with k_c, rose (a pin dragged along its row at 10 m/s: +0.0019 S in one step of 1 ms; "
