@@ -28,6 +28,7 @@ SCENES = [
     ("16x16, ks 1e8, kc 1e9, h=1/24", ["-hc_nx", 16, "-hc_ny", 16, "-hc_ks", 1e8, "-hc_kc", 1e9, "-hc_dt", 1 / 24, "-hc_pins", "top_left"], 48),
 ]
 STEPS = {"default": [], "paper": ["-hc_newton_its", 1]}
+REPEATS = 3
 
 
 def run(work, options, steps, extra):
@@ -55,7 +56,9 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for name, options, steps in SCENES[:1] if args.quick else SCENES:
-            m = {k: run(work, options, 20 if args.quick else steps, extra) for k, extra in STEPS.items()}
+            # three runs of each, alternating, the median rate kept: this machine's timings vary by tens of percent
+            trials = [{k: run(work, options, 20 if args.quick else steps, extra) for k, extra in STEPS.items()} for _ in range(1 if args.quick else REPEATS)]
+            m = {k: dict(trials[0][k], steps_per_s=float(np.median([t[k]["steps_per_s"] for t in trials]))) for k in STEPS}
             d, q = m["default"], m["paper"]
             rows.append((name, str(steps), f"{d['steps_per_s']:.4g}", f"{q['steps_per_s']:.4g}", f"{d['steps_per_s'] / q['steps_per_s']:.2f}",
                          f"{d['lin'].mean():.2f} / {d['lin'].max()}", f"{d['its']:.1f}", f"{q['its']:.1f}", f"{d['gain']:+.3g}", f"{q['gain']:+.3g}"))
@@ -69,8 +72,8 @@ def main():
     doc = REPO / "docs" / "energy.md"
     doc.write_text(
         "# What the default step costs, and what it buys\n\n"
-        "Made by `scripts/energy_bench` (a benchmark, not a test; one rank, timings on this noisy 2-core machine, the two columns measured one after\n"
-        "the other). The default keeps the paper's linearised step wherever it gains no energy (its end state's total energy is at most the start's\n"
+        "Made by `scripts/energy_bench` (a benchmark, not a test; one rank, timings on this noisy 2-core machine: the median of three runs of\n"
+        "each, the two alternating). The default keeps the paper's linearised step wherever it gains no energy (its end state's total energy is at most the start's\n"
         "plus the work done on the cloth), and elsewhere iterates it, Newton on backward Euler, until an iterate gains none or the residual is\n"
         "below `-hc_newton_rtol` (src/integrators/newton.c, docs/options.md). `paper's step` is `-hc_newton_its 1`. The energy rise is the\n"
         "largest total energy (kinetic + elastic + gravity) over the run above the initial energy plus the work done on the cloth from outside\n"
