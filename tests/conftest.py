@@ -42,6 +42,14 @@ def run_hycloth(args, ranks=1, cwd=None, check=True, **kwargs):
     return result
 
 
+def stopped_run_message(args, ranks, cwd):
+    """The error message of a run that must stop: it asserts a non-zero exit, and returns PETSc's
+    message joined on one line"""
+    proc = run_hycloth(args, ranks=ranks, cwd=cwd, check=False)
+    assert proc.returncode != 0, proc.describe()
+    return " ".join(petsc_error_message(proc.stdout + proc.stderr))
+
+
 def h5_str(value):
     """An HDF5 string attribute as str (h5py gives fixed-length strings as bytes)."""
     return value.decode() if isinstance(value, bytes) else str(value)

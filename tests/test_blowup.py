@@ -7,16 +7,14 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import run_hycloth, petsc_error_message
+from conftest import run_hycloth, petsc_error_message, stopped_run_message
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_explicit_blowup_names_the_particle_and_a_safe_step(tmp_path, ranks):
     out = tmp_path / "run.h5"
     # the default scene's compressed springs (kc 250) are far past kappa = 0.2 at 1 ms for explicit
-    proc = run_hycloth(["-hc_integrator", "explicit", "-hc_steps", "2000", "-hc_output", out], ranks=ranks, cwd=tmp_path, check=False)
-    assert proc.returncode != 0
-    message = " ".join(petsc_error_message(proc.stdout + proc.stderr))
+    message = stopped_run_message(["-hc_integrator", "explicit", "-hc_steps", "2000", "-hc_output", out], ranks, tmp_path)
     m = re.search(r"Step (\d+) \(t = [^)]*\): (?:the kinetic energy .* above the bound|the total energy .* rose to .* can explain)"
                   r".* kappa = ([\d.e+]+) at particle (\d+) "
                   r"with explicit integration .* lower -hc_dt below ([\d.e-]+), where kappa = 0.2, or use -hc_integrator hybrid", message)

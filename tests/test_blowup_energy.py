@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import petsc_error_message, run_hycloth
+from conftest import run_hycloth, stopped_run_message
 
 # a 16x16 cloth pinned at a corner, k_s 1e8 and k_c 1e9, at h = 1/24 s (the issue's case)
 STIFF = ["-hc_nx", 16, "-hc_ny", 16, "-hc_ks", 1e8, "-hc_kc", 1e9, "-hc_dt", 1 / 24, "-hc_pins", "top_left", "-hc_steps", 48, "-hc_output_every", 1]
@@ -30,9 +30,7 @@ def test_the_paper_step_gaining_energy_is_stopped(tmp_path, integrator, ranks):
     about 10 J while the kinetic energy stays near 0.01 J: the run stops at step 1 with what was
     measured, the output marked incomplete"""
     out = tmp_path / "run.h5"
-    proc = run_hycloth(STIFF + ["-hc_integrator", integrator, "-hc_newton_its", 1, "-hc_output", out], ranks=ranks, cwd=tmp_path, check=False)
-    assert proc.returncode != 0
-    message = " ".join(petsc_error_message(proc.stdout + proc.stderr))
+    message = stopped_run_message(STIFF + ["-hc_integrator", integrator, "-hc_newton_its", 1, "-hc_output", out], ranks, tmp_path)
     m = re.search(r"Step (\d+) \(t = [^)]*\): the total energy \(kinetic \+ elastic \+ gravity\) rose to ([\d.e+-]+) J from ([\d.e+-]+) J at the start, "
                   r"more than the ([\d.e+-]+) J done on the cloth from outside .* energy scale ([\d.e+-]+) J \(-hc_blowup_energy_factor\) can explain; "
                   r"the kinetic energy is ([\d.e+-]+) J", message)
