@@ -47,7 +47,6 @@ struct _ClothBlowup {
   PetscReal        energy_factor;   /* -hc_blowup_energy_factor */
   PetscReal        initial_energy;  /* kinetic + potential of the initial state */
   PetscReal        work_total;      /* the work done on the cloth so far in the run */
-  PetscReal        work_step;       /* in the last step */
   PetscReal        power;           /* of the effects without potential and the moving pins, at the step's start (work.c) */
   PetscBool        power_known;     /* for the state power_state is of */
   PetscObjectState power_state[2];  /* of X and V */

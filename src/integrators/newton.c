@@ -166,19 +166,18 @@ static PetscErrorCode Reference(Cloth cloth, PetscReal *ref)
   PetscFunctionReturn(0);
 }
 
-/* Whether the step ending at the iterate's end state (Xs, Vs: Residual's) gains no energy beyond
-   the work done on the cloth in it */
-static PetscErrorCode GainsNoEnergy(Cloth cloth, PetscBool *none)
+/* Whether the step from the start's energy (k0, p0) to the iterate's end state (Xs, Vs: Residual's
+   or EndState's) gains no energy beyond the work done on the cloth in it */
+static PetscErrorCode GainsNoEnergy(Cloth cloth, const PetscReal start[2], PetscBool *none)
 {
   struct _ClothNewton *newton = cloth->newton;
   struct _ClothBlowup *b      = cloth->blowup;
-  PetscReal            k0, p0, k1, p1, work, end;
+  PetscReal            k1, p1, work, end;
 
   PetscFunctionBegin;
-  PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, &k0, &p0));
   PetscCall(ClothComputeEnergiesAt(cloth, newton->Xs, newton->Vs, &k1, &p1));
   PetscCall(ClothWorkOfStep(cloth, newton->Xs, newton->Vs, &work, &end));
-  *none              = (PetscBool)(k1 + p1 <= k0 + p0 + work + ENERGY_ROUNDOFF * b->energy_scale);
+  *none              = (PetscBool)(k1 + p1 <= start[0] + start[1] + work + ENERGY_ROUNDOFF * b->energy_scale);
   /* kept, this is the step's end state unless a collider moves it: its power is the next step's start's */
   b->end_power       = end;
   b->end_power_known = *none;
@@ -202,7 +201,7 @@ static PetscErrorCode EndState(Cloth cloth, Vec DV)
 PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report)
 {
   struct _ClothNewton *newton = cloth->newton;
-  PetscReal            rnorm, ref = 0, trial;
+  PetscReal            rnorm, ref = 0, trial, start[2] = {0, 0};
   PetscInt             its  = 1;
   PetscBool            kept = PETSC_FALSE;
 
@@ -221,8 +220,9 @@ PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report
   }
   /* the paper's step stands where it gains no energy; its residual is then not measured (0) */
   if (newton->energy) {
+    PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, &start[0], &start[1])); /* the same for every iterate */
     PetscCall(EndState(cloth, DV));
-    PetscCall(GainsNoEnergy(cloth, &kept));
+    PetscCall(GainsNoEnergy(cloth, start, &kept));
   }
   if (kept) {
     PetscCall(PetscLogEventEnd(CLOTH_Newton, cloth, 0, 0, 0));
@@ -268,7 +268,7 @@ PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report
     if (newton->energy) {
       PetscBool none; /* an iterate that gains no energy ends them too: stability is the point, not the residual */
 
-      PetscCall(GainsNoEnergy(cloth, &none)); /* at Residual's end state of DV */
+      PetscCall(GainsNoEnergy(cloth, start, &none)); /* at Residual's end state of DV */
       if (none) break;
     }
   }

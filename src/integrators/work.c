@@ -30,7 +30,8 @@ static PetscBool WorkDone(Cloth cloth)
 /* P at (X, V) (their ghosts are updated) */
 static PetscErrorCode Power(Cloth cloth, Vec X, Vec V, PetscReal *power)
 {
-  struct _ClothBlowup *b = cloth->blowup;
+  struct _ClothBlowup *b    = cloth->blowup;
+  const PetscBool      pins = PinsMove(cloth);
   Vec                  Xl, Vl;
   const PetscScalar   *x, *v, *F;
   PetscReal           *f, local = 0;
@@ -38,7 +39,7 @@ static PetscErrorCode Power(Cloth cloth, Vec X, Vec V, PetscReal *power)
   PetscFunctionBegin;
   if (!b->work_force) PetscCall(VecDuplicate(cloth->F, &b->work_force));
   /* the total force, for the pins' (it updates the ghosts) */
-  if (PinsMove(cloth)) PetscCall(ClothComputeForces(cloth, X, V, b->work_force));
+  if (pins) PetscCall(ClothComputeForces(cloth, X, V, b->work_force));
   else {
     PetscCall(ClothGhostUpdate(cloth, X));
     PetscCall(ClothGhostUpdate(cloth, V));
@@ -51,8 +52,7 @@ static PetscErrorCode Power(Cloth cloth, Vec X, Vec V, PetscReal *power)
   PetscCall(ClothEffectsAddWorkForces(cloth, x, v, f));
   PetscCall(VecGetArrayRead(b->work_force, &F));
   for (PetscInt l = 0; l < cloth->nlocal; l++)
-    for (PetscInt c = 0; c < 3; c++)
-      local += cloth->pinned[l] ? (PinsMove(cloth) ? -PetscRealPart(F[3 * l + c]) * v[3 * l + c] : 0) : f[3 * l + c] * v[3 * l + c];
+    for (PetscInt c = 0; c < 3; c++) local += cloth->pinned[l] ? (pins ? -PetscRealPart(F[3 * l + c]) * v[3 * l + c] : 0) : f[3 * l + c] * v[3 * l + c];
   PetscCall(VecRestoreArrayRead(b->work_force, &F));
   PetscCall(VecRestoreArrayRead(Vl, &v));
   PetscCall(VecRestoreArrayRead(Xl, &x));
@@ -72,7 +72,6 @@ PetscErrorCode ClothWorkBegin(Cloth cloth)
   PetscBool            same;
 
   PetscFunctionBegin;
-  b->work_step       = 0;
   b->end_power_known = PETSC_FALSE;
   if (!WorkDone(cloth)) PetscFunctionReturn(0);
   PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &x));
@@ -107,17 +106,17 @@ PetscErrorCode ClothWorkOfStep(Cloth cloth, Vec X, Vec V, PetscReal *work, Petsc
 PetscErrorCode ClothWorkEnd(Cloth cloth)
 {
   struct _ClothBlowup *b = cloth->blowup;
-  PetscReal            end;
+  PetscReal            end, work;
   PetscBool            colliders;
 
   PetscFunctionBegin;
   if (!WorkDone(cloth)) PetscFunctionReturn(0);
   PetscCall(ClothEffectsHaveColliders(cloth, &colliders));
   if (b->end_power_known && !colliders) { /* the step ended where newton.c measured it */
-    end          = b->end_power;
-    b->work_step = cloth->dt * PetscMax(b->power, end);
-  } else PetscCall(ClothWorkOfStep(cloth, cloth->X, cloth->V, &b->work_step, &end));
-  b->work_total += b->work_step;
+    end  = b->end_power;
+    work = cloth->dt * PetscMax(b->power, end);
+  } else PetscCall(ClothWorkOfStep(cloth, cloth->X, cloth->V, &work, &end));
+  b->work_total += work;
   b->power = end;
   PetscCall(PetscObjectStateGet((PetscObject)cloth->X, &b->power_state[0]));
   PetscCall(PetscObjectStateGet((PetscObject)cloth->V, &b->power_state[1]));

@@ -44,9 +44,9 @@ static PetscErrorCode Choose(Cloth cloth, PetscReal S, PetscInt *choice, PetscRe
 }
 
 /* The group of each owned row (-1: not a row): the subregions inside the rank by their own S, the
-   crossing ones by the largest S over all crossing rows; *choice and *estimate are the strongest
-   over this rank's subregions, *Scross the crossing rows' S */
-static PetscErrorCode Group(Cloth cloth, PetscInt rstart, PetscInt *group, PetscInt *choice, PetscReal *estimate, PetscReal *Scross)
+   crossing ones by the largest S over all crossing rows, *Scross, whose choice is *cross; *choice
+   and *estimate are the strongest over this rank's subregions and the crossing ones */
+static PetscErrorCode Group(Cloth cloth, PetscInt rstart, PetscInt *group, PetscInt *choice, PetscReal *estimate, PetscReal *Scross, PetscInt *cross)
 {
   ClothSplit s = cloth->split;
   PetscInt   nb, c;
@@ -63,7 +63,8 @@ static PetscErrorCode Group(Cloth cloth, PetscInt rstart, PetscInt *group, Petsc
     else Ssub[s->subregion[l] - rstart] = PetscMax(Ssub[s->subregion[l] - rstart], ClothSolverRowStiffness(cloth, l, rstart));
   }
   PetscCallMPI(MPIU_Allreduce(&Sc, Scross, 1, MPIU_REAL, MPIU_MAX, PetscObjectComm((PetscObject)cloth)));
-  PetscCall(Choose(cloth, *Scross, choice, estimate));
+  PetscCall(Choose(cloth, *Scross, cross, estimate));
+  *choice = *cross;
   for (PetscInt l = 0; l < cloth->nlocal; l++) {
     group[l] = -1;
     if (s->row[l] < 0) continue;
@@ -194,10 +195,11 @@ static PetscBool Stagnated(ClothWatch *w)
 
 PetscErrorCode ClothSystemSolveLocal(Cloth cloth, ClothSolveReport *report)
 {
-  ClothSystem        s    = cloth->system;
-  MPI_Comm           comm = PetscObjectComm((PetscObject)cloth);
-  const PetscInt     nl   = cloth->nlocal;
-  PetscInt           rstart, n[3] = {0, 0, 0}, *rows[3], *group, choice, its[2] = {0, 0}, itsmax[2], reasons[2] = {PETSC_MAX_INT, PETSC_MAX_INT}, reasonmin[2];
+  ClothSystem    s    = cloth->system;
+  MPI_Comm       comm = PetscObjectComm((PetscObject)cloth);
+  const PetscInt nl   = cloth->nlocal;
+  PetscInt       rstart, n[3] = {0, 0, 0}, *rows[3], *group, choice = CLOTH_CHOICE_KSP, cross = CLOTH_CHOICE_KSP, its[2] = {0, 0}, itsmax[2],
+                   reasons[2] = {PETSC_MAX_INT, PETSC_MAX_INT}, reasonmin[2];
   PetscInt           mine[2], all[2], ncross_total, nstiff = 0;
   PetscReal          estimate, Scross, stagnated[2] = {PETSC_MAX_REAL, PETSC_MAX_REAL}, Sown = 0;
   PetscBool          remake[2], changed = PETSC_FALSE, cross_stiff = PETSC_FALSE;
@@ -214,7 +216,7 @@ PetscErrorCode ClothSystemSolveLocal(Cloth cloth, ClothSolveReport *report)
     for (PetscInt l = 0; l < nl; l++) s->local_group[l] = -2; /* no step yet */
   }
   PetscCall(PetscMalloc4(nl, &group, nl, &rows[0], nl, &rows[1], nl, &rows[2]));
-  PetscCall(Group(cloth, rstart, group, &choice, &estimate, &Scross));
+  PetscCall(Group(cloth, rstart, group, &choice, &estimate, &Scross, &cross));
   for (PetscInt l = 0; l < nl; l++) {
     if (group[l] < 0) continue;
     rows[group[l]][n[group[l]]++] = group[l] == GROUP_CROSS ? cloth->split->row[l] : cloth->split->row[l] - rstart;
@@ -255,13 +257,8 @@ PetscErrorCode ClothSystemSolveLocal(Cloth cloth, ClothSolveReport *report)
   PetscCallMPI(MPIU_Allreduce(&n[GROUP_CROSS], &ncross_total, 1, MPIU_INT, MPI_SUM, comm));
   if (ncross_total) {
     IS        is;
-    PetscInt  c;
-    PetscReal e;
-    PetscBool stiff;
+    PetscBool stiff = (PetscBool)(cross != CLOTH_CHOICE_KSP); /* the choice for the crossing rows' own S */
 
-    /* the crossing rows' choice is the one for their own S */
-    PetscCall(Choose(cloth, Scross, &c, &e));
-    stiff = (PetscBool)(c != CLOTH_CHOICE_KSP);
     PetscCall(ISCreateBlock(comm, 3, n[GROUP_CROSS], rows[GROUP_CROSS], PETSC_USE_POINTER, &is));
     if (cloth->split->pattern_changed) PetscCall(MatDestroy(&s->A_cross));
     PetscCall(MatCreateSubMatrix(s->A, is, is, s->A_cross ? MAT_REUSE_MATRIX : MAT_INITIAL_MATRIX, &s->A_cross));
