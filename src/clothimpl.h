@@ -158,6 +158,8 @@ typedef struct {
   PetscInt           implicit_particles, subregions, largest_subregion, crossing_subregions, subregions_rank_min, subregions_rank_max;
   PetscInt           ksp_iterations, newton_iterations, contacts, ksp_fallbacks, solver, stiff_subregions;
   PetscReal          ksp_residual, newton_residual, solver_estimate;
+  PetscInt           substeps, rejected_substeps;    /* -hc_adapt_tol: accepted and rejected */
+  PetscReal          dt_min, dt_max, error_estimate; /* of the accepted substeps: their sizes, the largest estimated error */
   KSPConvergedReason ksp_reason;
 } ClothStepReport;
 
@@ -168,6 +170,13 @@ typedef struct _ClothOps {
   PetscErrorCode (*split)(Cloth);                              /* which springs are implicit this step (NULL: none, no system) */
   PetscErrorCode (*configureksp)(Cloth, KSP);                  /* the type's default solver (NULL: it solves nothing) */
   PetscErrorCode (*step)(Cloth, ClothStepReport *);
+  PetscErrorCode (*estimate)(
+    Cloth, Vec, Vec, Vec,
+    PetscInt *); /* the last step's local error in position per particle, from its start (X0, V0), and the method's order (NULL: none, cloth/adapt.c) */
+  PetscErrorCode (*rollback)(Cloth); /* the method data back to before the last step, which the controller rejected (NULL: it keeps none) */
+  PetscErrorCode (*history)(
+    Cloth, Vec *, Vec *,
+    PetscReal **);                  /* the state before the current one and the step from it (0: none), which checkpoints and repartitions carry (NULL: none) */
   PetscErrorCode (*destroy)(Cloth); /* frees cloth->data */
 } ClothOps;
 
@@ -201,7 +210,8 @@ struct _p_Cloth {
   struct _ClothSystem  *system;  /* system/: the implicit system and its solves */
   struct _ClothNewton  *newton;  /* integrators/newton.c: Newton iterations on backward Euler */
   struct _ClothContact *contact; /* contact/: contact constraints inside the solve */
-  struct _ClothBlowup  *blowup;  /* cloth/blowup.c: the energy scale and its check */
+  struct _ClothBlowup  *blowup;  /* integrators/blowup.c: the energy scale and its check */
+  struct _ClothAdapt   *adapt;   /* integrators/adapt.c: -hc_adapt_tol's substeps */
   struct _ClothOutput  *out;     /* io/: the output file */
   struct _ClothEffect  *effects; /* effects/: the list the scene names */
 

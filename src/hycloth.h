@@ -14,10 +14,12 @@ PETSC_EXTERN PetscClassId CLOTH_CLASSID;
 
 /* The integrator: a type, chosen by ClothSetType or -hc_integrator; ClothRegister adds one */
 typedef const char *ClothType;
-#define CLOTHEXPLICIT "explicit" /* symplectic Euler */
-#define CLOTHRK4      "rk4"      /* classical Runge-Kutta 4, the paper's explicit baseline */
-#define CLOTHIMPLICIT "implicit" /* Baraff-Witkin semi-implicit backward Euler, every spring in the system */
-#define CLOTHHYBRID   "hybrid"   /* the paper's method: springs implicit only where the criterion fails */
+#define CLOTHEXPLICIT   "explicit"    /* symplectic Euler */
+#define CLOTHRK4        "rk4"         /* classical Runge-Kutta 4, the paper's explicit baseline */
+#define CLOTHIMPLICIT   "implicit"    /* Baraff-Witkin semi-implicit backward Euler, every spring in the system */
+#define CLOTHHYBRID     "hybrid"      /* the paper's method: springs implicit only where the criterion fails */
+#define CLOTHBDF2       "bdf2"        /* second-order backward differences (Choi and Ko 2002), every spring in the system */
+#define CLOTHHYBRIDBDF2 "hybrid_bdf2" /* bdf2 with the paper's criterion choosing the implicit springs */
 
 typedef enum {
   CLOTH_STRUCTURAL,
@@ -62,6 +64,10 @@ typedef struct {
   PetscInt           subregions_rank_min; /* the fewest subregions with particles on a rank (a crossing one counts on each) */
   PetscInt           subregions_rank_max; /* the most */
   PetscReal          rebalance_seconds;   /* -hc_rebalance: the repartition after this step took this long (0: none) */
+  PetscInt           substeps;            /* -hc_adapt_tol: the accepted substeps of this step (1 without it) */
+  PetscInt           rejected_substeps;   /* -hc_adapt_tol: those rejected and retried smaller */
+  PetscReal          dt_min, dt_max;      /* the accepted substeps' smallest and largest size (s) */
+  PetscReal          error_estimate;      /* -hc_adapt_tol: the largest estimated local error of its substeps, over the cloth's size (0: none) */
   PetscReal          wall_seconds;        /* wall time of this step */
 } ClothStats;
 

@@ -74,7 +74,7 @@ def test_bare_flag_is_true(tmp_path):
     (["-hc_pin_indices", "1,a"], "-hc_pin_indices must be an integer, not 'a'"),
     (["-hc_monitor", "maybe"], "-hc_monitor takes true or false"),
     (["-hc_contact", "glue"], "-hc_contact must be one of project, solve; not 'glue'"),
-    (["-hc_integrator", "leapfrog"], "-hc_integrator must be one of explicit, rk4, implicit, hybrid; not 'leapfrog'"),
+    (["-hc_integrator", "leapfrog"], "-hc_integrator must be one of explicit, rk4, implicit, hybrid, bdf2, hybrid_bdf2; not 'leapfrog'"),
 ], ids=lambda v: v if isinstance(v, str) else None)
 def test_value_that_does_not_fit_is_refused(tmp_path, args, shown):
     message = refused(tmp_path, args)

@@ -135,7 +135,8 @@ def test_stats_table(small_run):
     fields = ["step", "time", "kinetic_energy", "potential_energy", "implicit_particles", "subregions", "largest_subregion", "crossing_subregions",
               "ksp_iterations", "ksp_residual", "ksp_reason", "newton_iterations", "newton_residual", "contacts", "ksp_fallbacks", "wall_seconds",
               "solver", "solver_estimate", "implicit_rows_min", "implicit_rows_max", "rebalance_seconds",
-              "subregions_rank_min", "subregions_rank_max", "stiff_subregions", "external_work"]
+              "subregions_rank_min", "subregions_rank_max", "stiff_subregions", "external_work",
+              "substeps", "rejected_substeps", "dt_min", "dt_max", "error_estimate"]
     with h5py.File(out, "r") as f:
         stats = f["stats"][()]
     assert list(stats.dtype.names) == fields
@@ -145,6 +146,9 @@ def test_stats_table(small_run):
     assert np.all(np.diff(stats["time"]) > 0)
     assert np.all(stats["kinetic_energy"] > 0)  # falling from rest
     assert np.all(stats["wall_seconds"] >= 0)
+    # fixed steps: one substep of -hc_dt each, nothing estimated
+    assert (stats["substeps"] == 1).all() and (stats["rejected_substeps"] == 0).all()
+    assert (stats["dt_min"] == DT).all() and (stats["dt_max"] == DT).all() and (stats["error_estimate"] == 0).all()
 
 
 def xdmf_reader(xmf):

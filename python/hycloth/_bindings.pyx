@@ -57,6 +57,11 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  stiff_subregions
         PetscReal external_work
         PetscReal rebalance_seconds
+        PetscInt  substeps
+        PetscInt  rejected_substeps
+        PetscReal dt_min
+        PetscReal dt_max
+        PetscReal error_estimate
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)

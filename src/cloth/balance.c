@@ -149,6 +149,7 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   if (cloth->ops->destroy) PetscCall(cloth->ops->destroy(cloth));
   PetscCall(ClothNewtonReset(cloth->newton));
   PetscCall(ClothWorkReset(cloth->blowup));
+  PetscCall(ClothAdaptReset(cloth->adapt));
   PetscCall(ClothSystemReset(cloth->system));
   PetscCall(ClothContactTearDown(cloth));
   PetscCall(ClothSplitReset(cloth));

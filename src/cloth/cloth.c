@@ -57,6 +57,7 @@ PetscErrorCode ClothFinalizePackage(void)
 {
   PetscFunctionBegin;
   PetscCall(ClothRegisterAllReset());
+  PetscCall(ClothAdaptRegisterAllReset());
   ClothPackageInitialized = PETSC_FALSE;
   PetscFunctionReturn(0);
 }
@@ -93,6 +94,7 @@ PetscErrorCode ClothCreate(MPI_Comm comm, Cloth *cloth)
   PetscCall(ClothNewtonCreate(&c->newton));
   PetscCall(ClothContactCreate(&c->contact));
   PetscCall(ClothBlowupCreate(&c->blowup));
+  PetscCall(ClothAdaptCreate(&c->adapt));
   PetscCall(ClothSetType(c, CLOTHHYBRID));
   *cloth = c;
   PetscFunctionReturn(0);
@@ -301,6 +303,7 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscCall(ClothNewtonSetFromOptions(PetscOptionsObject, cloth));
   PetscCall(ClothContactSetFromOptions(PetscOptionsObject, cloth));
   PetscCall(ClothBlowupSetFromOptions(PetscOptionsObject, cloth));
+  PetscCall(ClothAdaptSetFromOptions(PetscOptionsObject, cloth));
   PetscCall(LayoutSetFromOptions(PetscOptionsObject, cloth));
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(comm));
@@ -355,6 +358,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   if (cloth->ops->setup) PetscCall(cloth->ops->setup(cloth));
   PetscCall(ClothSystemSetUp(cloth));
   PetscCall(ClothContactSetUp(cloth));
+  PetscCall(ClothAdaptSetUp(cloth));
   PetscCall(ClothInitialEnergies(cloth));
   PetscCall(PetscLogEventEnd(CLOTH_SetUp, cloth, 0, 0, 0));
   /* the options this set-up used, as a checkpoint keeps them and a restart compares them */
@@ -399,6 +403,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(ClothNewtonDestroy(&c->newton));
   PetscCall(ClothContactDestroy(c));
   PetscCall(ClothBlowupDestroy(&c->blowup));
+  PetscCall(ClothAdaptDestroy(&c->adapt));
   PetscCall(ClothEffectsDestroy(c));
   PetscCall(PetscHeaderDestroy(cloth));
   PetscCall(ierr);

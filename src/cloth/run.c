@@ -56,9 +56,7 @@ PetscErrorCode ClothStep(Cloth cloth)
     ClothStepReport report;
 
     PetscCall(PetscMemzero(&report, sizeof(report)));
-    PetscCall(ClothWorkBegin(cloth)); /* what wind, drag and moving pins do is counted (work.c) */
-    PetscCall(cloth->ops->step(cloth, &report));
-    PetscCall(ClothEffectsConstrain(cloth, ClothContactHeld(cloth)));
+    PetscCall(ClothAdaptStep(cloth, &report)); /* one step of -hc_dt, or -hc_adapt_tol's substeps to its end */
     /* only here are the run's stats written */
     cloth->stats.implicit_particles  = report.implicit_particles;
     cloth->stats.subregions          = report.subregions;
@@ -76,13 +74,17 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.solver              = report.solver;
     cloth->stats.solver_estimate     = report.solver_estimate;
     cloth->stats.stiff_subregions    = report.stiff_subregions;
+    cloth->stats.substeps            = report.substeps;
+    cloth->stats.rejected_substeps   = report.rejected_substeps;
+    cloth->stats.dt_min              = report.dt_min;
+    cloth->stats.dt_max              = report.dt_max;
+    cloth->stats.error_estimate      = report.error_estimate;
     PetscCall(ImplicitRowsPerRank(cloth));
   }
   cloth->step++;
   cloth->time = cloth->step * cloth->dt;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
-  PetscCall(ClothWorkEnd(cloth));
   cloth->stats.external_work = cloth->blowup->work_total;
   PetscCall(PetscLogEventEnd(CLOTH_Step, cloth, 0, 0, 0));
   PetscCall(PetscTime(&t1));

@@ -107,6 +107,7 @@ PetscErrorCode ClothBlowupSetUp(Cloth cloth)
   PetscCall(MPIU_Allreduce(&local[1], lo, 3, MPIU_REAL, MPIU_MIN, comm));
   PetscCall(MPIU_Allreduce(&local[4], hi, 3, MPIU_REAL, MPIU_MAX, comm));
   L                             = PetscSqrtReal(PetscSqr(hi[0] - lo[0]) + PetscSqr(hi[1] - lo[1]) + PetscSqr(hi[2] - lo[2]));
+  cloth->blowup->size           = L;
   cloth->blowup->energy_scale   = mass * 9.81 * L + cloth->stats.kinetic_energy + PetscAbsReal(cloth->stats.potential_energy);
   cloth->blowup->initial_energy = cloth->stats.kinetic_energy + cloth->stats.potential_energy;
   cloth->blowup->work_total     = 0;
@@ -163,19 +164,29 @@ static PetscErrorCode WorstParticle(Cloth cloth, PetscReal worst[5])
   PetscFunctionReturn(0);
 }
 
+/* Whether a state of these energies passes the check: finite, the kinetic energy within its bound
+   and the total within the initial energy, the work done and its margin */
+PetscBool ClothBlowupWithin(Cloth cloth, PetscReal kinetic, PetscReal potential)
+{
+  struct _ClothBlowup *b = cloth->blowup;
+
+  return (PetscBool)(!PetscIsInfOrNanReal(kinetic + potential) && kinetic <= b->factor * b->energy_scale &&
+                     kinetic + potential <= b->initial_energy + b->work_total + b->energy_factor * b->energy_scale);
+}
+
 PetscErrorCode ClothBlowupCheck(Cloth cloth)
 {
   const ClothStats    *s      = &cloth->stats;
   const PetscBool      finite = (PetscBool)!PetscIsInfOrNanReal(s->kinetic_energy + s->potential_energy);
   struct _ClothBlowup *b      = cloth->blowup;
   const PetscReal      bound = b->factor * b->energy_scale, threshold = cloth->split->threshold;
-  const PetscReal      energy = s->kinetic_energy + s->potential_energy, allowed = b->initial_energy + b->work_total + b->energy_factor * b->energy_scale;
-  const char          *type = ((PetscObject)cloth)->type_name;
+  const PetscReal      energy = s->kinetic_energy + s->potential_energy;
+  const char          *type   = ((PetscObject)cloth)->type_name;
   PetscReal            worst[5];
   char                 what[512], cause[768];
 
   PetscFunctionBegin;
-  if (finite && s->kinetic_energy <= bound && energy <= allowed) PetscFunctionReturn(0);
+  if (ClothBlowupWithin(cloth, s->kinetic_energy, s->potential_energy)) PetscFunctionReturn(0);
   if (finite && s->kinetic_energy <= bound) {
     PetscBool help; /* -help names every effect and skips the start's check of the colliders: their pushing out is no blow-up */
 

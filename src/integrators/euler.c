@@ -5,15 +5,28 @@
 #include "split/split.h"
 #include "system/system.h"
 #include "contact/contact.h"
+#include "parallel/parallel.h"
 
 /* At most this many solves per step with -hc_contact solve: each constrains the particles the last
    one took into a collider (contact/constraints.c); what the last one still takes in, the
    projection after the step pushes out */
 #define CONTACT_ROUNDS 4
 
-typedef struct {
-  Vec dv; /* the step's change of velocity: the explicit update, then the implicit rows' solution */
-} ClothEuler;
+PetscErrorCode ClothEulerSetUpData(Cloth cloth, ClothEuler *euler)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDuplicate(cloth->F, &euler->dv));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEulerDestroyData(ClothEuler *euler)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDestroy(&euler->dv));
+  PetscCall(VecDestroy(&euler->Xl));
+  PetscCall(VecDestroy(&euler->Vl));
+  PetscFunctionReturn(0);
+}
 
 PetscErrorCode ClothSetUp_Euler(Cloth cloth)
 {
@@ -21,25 +34,37 @@ PetscErrorCode ClothSetUp_Euler(Cloth cloth)
 
   PetscFunctionBegin;
   PetscCall(PetscNew(&euler));
-  PetscCall(VecDuplicate(cloth->F, &euler->dv));
+  PetscCall(ClothEulerSetUpData(cloth, euler));
   cloth->data = euler;
   PetscFunctionReturn(0);
 }
 
 PetscErrorCode ClothDestroy_Euler(Cloth cloth)
 {
-  ClothEuler *euler = (ClothEuler *)cloth->data;
-
   PetscFunctionBegin;
-  if (euler) PetscCall(VecDestroy(&euler->dv));
+  if (cloth->data) PetscCall(ClothEulerDestroyData((ClothEuler *)cloth->data));
   PetscCall(PetscFree(cloth->data));
   PetscFunctionReturn(0);
 }
 
-/* The implicit rows' dv into DV: the paper's solve, the Newton iterations asked for, and again for
-   each round of new contacts. The report sums the iterations of every solve; the reason and the
-   residual are the last solve's. */
-static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV, ClothStepReport *report)
+/* The local error of the step from (X0, V0) in position: the step's x' = x + h v' against the
+   trapezoidal x + h (v + v')/2, a second-order step from the same state, differ by h (v' - v)/2
+   (as PETSc's TSTHETA estimates backward Euler's by its backward differences). Order 1. */
+PetscErrorCode ClothEstimate_Euler(Cloth cloth, Vec X0, Vec V0, Vec E, PetscInt *order)
+{
+  PetscFunctionBegin;
+  (void)X0;
+  PetscCall(VecWAXPY(E, -1.0, V0, cloth->V));
+  PetscCall(VecScale(E, 0.5 * cloth->dt));
+  *order = 1;
+  PetscFunctionReturn(0);
+}
+
+/* The implicit rows' dv into DV: the paper's solve (or the one linearised at (Xl, Vl) = (x + h (v +
+   W), v + W) when W is given), the Newton iterations asked for, and again for each round of new
+   contacts. The report sums the iterations of every solve; the reason and the residual are the
+   last solve's. */
+static PetscErrorCode SolveWithContact(Cloth cloth, Vec Xl, Vec Vl, Vec W, Vec DV, ClothStepReport *report)
 {
   PetscBool added = PETSC_TRUE;
 
@@ -50,14 +75,15 @@ static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV, ClothStepReport *rep
 
     if (round) PetscCall(ClothContactDetect(cloth, DV, &added));
     if (!added) break;
-    PetscCall(ClothSystemSolve(cloth, DV, &solve));
+    if (W) PetscCall(ClothSystemSolveAt(cloth, Xl, Vl, cloth->F, W, PETSC_TRUE, DV, &solve));
+    else PetscCall(ClothSystemSolve(cloth, DV, &solve));
     report->ksp_reason       = solve.reason;
     report->ksp_residual     = solve.residual;
     report->solver           = solve.solver;
     report->solver_estimate  = solve.estimate;
     /* the global stiff KSP solves every subregion; the local solve chooses per subregion */
     report->stiff_subregions = cloth->system->local_solve ? solve.stiff_subregions : solve.solver != CLOTH_CHOICE_KSP ? report->subregions : 0;
-    PetscCall(ClothNewtonIterate(cloth, DV, &newton));
+    PetscCall(ClothNewtonIterate(cloth, Xl, Vl, DV, &newton));
     if (newton.iterations > 1) {
       report->ksp_reason   = newton.reason;
       report->ksp_residual = newton.ksp_residual;
@@ -71,17 +97,35 @@ static PetscErrorCode SolveWithContact(Cloth cloth, Vec DV, ClothStepReport *rep
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode ClothStep_Euler(Cloth cloth, ClothStepReport *report)
+/*
+  ClothStep_EulerAt - the step of backward Euler from (x, v) = (cloth->X, cloth->V) linearised at
+  (x + h (v + W), v + W) rather than at the start: every force, the explicit springs' too, is
+  evaluated there, and the implicit rows solve the Newton system of that point (assembly.c). W NULL
+  is the paper's step, linearised at the start (ClothStep_Euler). bdf2.c takes its steps so.
+*/
+PetscErrorCode ClothStep_EulerAt(Cloth cloth, Vec W, ClothStepReport *report)
 {
   const PetscReal    h     = cloth->dt;
   ClothSplit         split = cloth->split;
-  Vec                DV    = ((ClothEuler *)cloth->data)->dv;
+  ClothEuler        *euler = (ClothEuler *)cloth->data;
+  Vec                DV = euler->dv, Xl = cloth->X, Vl = cloth->V;
   PetscScalar       *dv, *x, *v;
   const PetscScalar *f;
   PetscInt           counts[2], total[2];
 
   PetscFunctionBegin;
-  PetscCall(ClothComputeForces(cloth, cloth->X, cloth->V, cloth->F));
+  if (W) {
+    if (!euler->Xl) {
+      PetscCall(VecDuplicate(cloth->X, &euler->Xl));
+      PetscCall(VecDuplicate(cloth->V, &euler->Vl));
+    }
+    Xl = euler->Xl;
+    Vl = euler->Vl;
+    PetscCall(VecWAXPY(Vl, 1.0, W, cloth->V));
+    PetscCall(VecWAXPY(Xl, h, Vl, cloth->X));
+    PetscCall(ClothGhostUpdate(cloth, W));
+  }
+  PetscCall(ClothComputeForces(cloth, Xl, Vl, cloth->F));
   if (cloth->ops->split) {
     PetscCall(PetscLogEventBegin(CLOTH_Criterion, cloth, 0, 0, 0));
     PetscCall(cloth->ops->split(cloth));
@@ -114,7 +158,7 @@ PetscErrorCode ClothStep_Euler(Cloth cloth, ClothStepReport *report)
   }
   /* every step starts free of contacts, also one with nothing to solve */
   PetscCall(ClothContactReset(cloth));
-  if (total[1]) PetscCall(SolveWithContact(cloth, DV, report));
+  if (total[1]) PetscCall(SolveWithContact(cloth, Xl, Vl, W, DV, report));
 
   PetscCall(VecGetArrayRead(DV, (const PetscScalar **)&dv));
   PetscCall(VecGetArray(cloth->X, &x));
@@ -130,5 +174,12 @@ PetscErrorCode ClothStep_Euler(Cloth cloth, ClothStepReport *report)
   PetscCall(VecRestoreArray(cloth->V, &v));
   PetscCall(VecRestoreArray(cloth->X, &x));
   PetscCall(VecRestoreArrayRead(DV, (const PetscScalar **)&dv));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothStep_Euler(Cloth cloth, ClothStepReport *report)
+{
+  PetscFunctionBegin;
+  PetscCall(ClothStep_EulerAt(cloth, NULL, report));
   PetscFunctionReturn(0);
 }

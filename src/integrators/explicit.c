@@ -5,8 +5,9 @@
 PetscErrorCode ClothCreate_Explicit(Cloth cloth)
 {
   PetscFunctionBegin;
-  cloth->ops->setup   = ClothSetUp_Euler;
-  cloth->ops->step    = ClothStep_Euler;
-  cloth->ops->destroy = ClothDestroy_Euler;
+  cloth->ops->setup    = ClothSetUp_Euler;
+  cloth->ops->step     = ClothStep_Euler;
+  cloth->ops->estimate = ClothEstimate_Euler;
+  cloth->ops->destroy  = ClothDestroy_Euler;
   PetscFunctionReturn(0);
 }

@@ -16,7 +16,7 @@
 #include "system/system.h"
 #include "parallel/parallel.h"
 
-static PetscErrorCode Split_Hybrid(Cloth cloth)
+PetscErrorCode ClothSplit_Hybrid(Cloth cloth)
 {
   const PetscInt  nl = cloth->nlocal, nt = nl + cloth->nghost;
   const PetscReal h = cloth->dt;
@@ -53,7 +53,7 @@ static PetscErrorCode Split_Hybrid(Cloth cloth)
 
 /* the paper: SOR sweeps from the explicit guess; the norm is computed so that -ksp_rtol holds and
    the iteration count is real (-ksp_norm_type none gives fixed sweeps) */
-static PetscErrorCode ConfigureKSP_Hybrid(Cloth cloth, KSP ksp)
+PetscErrorCode ClothConfigureKSP_Hybrid(Cloth cloth, KSP ksp)
 {
   PC pc;
 
@@ -71,9 +71,10 @@ PetscErrorCode ClothCreate_Hybrid(Cloth cloth)
 {
   PetscFunctionBegin;
   cloth->ops->setup        = ClothSetUp_Euler;
-  cloth->ops->split        = Split_Hybrid;
-  cloth->ops->configureksp = ConfigureKSP_Hybrid;
+  cloth->ops->split        = ClothSplit_Hybrid;
+  cloth->ops->configureksp = ClothConfigureKSP_Hybrid;
   cloth->ops->step         = ClothStep_Euler;
+  cloth->ops->estimate     = ClothEstimate_Euler;
   cloth->ops->destroy      = ClothDestroy_Euler;
   cloth->system->fallback  = PETSC_TRUE; /* SOR stalls on stiff springs at large steps (docs/stability.md) */
   PetscFunctionReturn(0);

@@ -4,14 +4,14 @@
 #include "split/split.h"
 #include "system/system.h"
 
-static PetscErrorCode Split_Implicit(Cloth cloth)
+PetscErrorCode ClothSplit_Implicit(Cloth cloth)
 {
   PetscFunctionBegin;
   PetscCall(ClothSplitAll(cloth, PETSC_TRUE));
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode ConfigureKSP_Implicit(Cloth cloth, KSP ksp)
+PetscErrorCode ClothConfigureKSP_Implicit(Cloth cloth, KSP ksp)
 {
   PC pc;
 
@@ -27,9 +27,10 @@ PetscErrorCode ClothCreate_Implicit(Cloth cloth)
 {
   PetscFunctionBegin;
   cloth->ops->setup        = ClothSetUp_Euler;
-  cloth->ops->split        = Split_Implicit;
-  cloth->ops->configureksp = ConfigureKSP_Implicit;
+  cloth->ops->split        = ClothSplit_Implicit;
+  cloth->ops->configureksp = ClothConfigureKSP_Implicit;
   cloth->ops->step         = ClothStep_Euler;
+  cloth->ops->estimate     = ClothEstimate_Euler;
   cloth->ops->destroy      = ClothDestroy_Euler;
   cloth->system->fallback  = PETSC_FALSE; /* a failed CG fails loudly */
   PetscFunctionReturn(0);

@@ -8,7 +8,7 @@
    the same AIJ system for the next iterate, by the same KSP and flags.
 
    In the hybrid, only the implicit part moves to the end state: the residual's forces are those of
-   the step's start, with the implicit springs (and, on implicit particles, the effects that have a
+   the first linearisation's point (the step's start in the paper's step), with the implicit springs (and, on implicit particles, the effects that have a
    Jacobian) evaluated at the end state instead. Explicit particles keep their explicit update.
    Effects are evaluated at the step's start time, as the paper's step evaluates them. The Jacobian
    is the modified one (springs.c), so the convergence is linear where springs are compressed.
@@ -197,8 +197,10 @@ static PetscErrorCode EndState(Cloth cloth, Vec DV)
   PetscFunctionReturn(0);
 }
 
-/* DV: the paper's solution on entry, the last accepted iterate on exit */
-PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report)
+/* DV: the first linearisation's solution on entry, the last accepted iterate on exit. (Xl, Vl): the
+   state it was linearised at, where the explicit springs' forces in cloth->F were evaluated (the
+   step's start for the paper's step; bdf2.c's point otherwise) */
+PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec Xl, Vec Vl, Vec DV, ClothNewtonReport *report)
 {
   struct _ClothNewton *newton = cloth->newton;
   PetscReal            rnorm, ref = 0, trial, start[2] = {0, 0};
@@ -228,7 +230,7 @@ PetscErrorCode ClothNewtonIterate(Cloth cloth, Vec DV, ClothNewtonReport *report
     PetscCall(PetscLogEventEnd(CLOTH_Newton, cloth, 0, 0, 0));
     PetscFunctionReturn(0);
   }
-  PetscCall(ClothComputeImplicitForces(cloth, cloth->X, cloth->V, newton->fi0));
+  PetscCall(ClothComputeImplicitForces(cloth, Xl, Vl, newton->fi0));
   PetscCall(Reference(cloth, &ref));
   PetscCall(Residual(cloth, DV, &rnorm));
   while (its < newton->max_its && rnorm > newton->rtol * ref) {

@@ -15,6 +15,8 @@ PetscErrorCode ClothRegisterAll(void)
   PetscCall(ClothRegister(CLOTHRK4, ClothCreate_RK4));
   PetscCall(ClothRegister(CLOTHIMPLICIT, ClothCreate_Implicit));
   PetscCall(ClothRegister(CLOTHHYBRID, ClothCreate_Hybrid));
+  PetscCall(ClothRegister(CLOTHBDF2, ClothCreate_BDF2));
+  PetscCall(ClothRegister(CLOTHHYBRIDBDF2, ClothCreate_HybridBDF2));
   PetscFunctionReturn(0);
 }
 

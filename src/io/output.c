@@ -29,6 +29,8 @@ typedef struct {
   double rebalance_seconds;
   int    subregions_rank_min, subregions_rank_max, stiff_subregions;
   double external_work;
+  int    substeps, rejected_substeps;
+  double dt_min, dt_max, error_estimate;
 } StatsRow;
 
 struct _ClothOutput {
@@ -163,6 +165,11 @@ static hid_t StatsType(void)
   STATS_FIELD(subregions_rank_max, H5T_NATIVE_INT);
   STATS_FIELD(stiff_subregions, H5T_NATIVE_INT);
   STATS_FIELD(external_work, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(substeps, H5T_NATIVE_INT);
+  STATS_FIELD(rejected_substeps, H5T_NATIVE_INT);
+  STATS_FIELD(dt_min, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(dt_max, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(error_estimate, H5T_NATIVE_DOUBLE);
 #undef STATS_FIELD
   return type;
 }
@@ -519,6 +526,11 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->subregions_rank_max = (int)s->subregions_rank_max;
   row->stiff_subregions    = (int)s->stiff_subregions;
   row->external_work       = s->external_work;
+  row->substeps            = (int)s->substeps;
+  row->rejected_substeps   = (int)s->rejected_substeps;
+  row->dt_min              = s->dt_min;
+  row->dt_max              = s->dt_max;
+  row->error_estimate      = s->error_estimate;
   PetscFunctionReturn(0);
 }
 

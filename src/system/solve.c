@@ -146,7 +146,7 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
   }
   PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
   report->residual = bnorm > 0 ? rnorm / bnorm : rnorm;
-  if (report->reason < 0) {
+  if (report->reason < 0 && !cloth->system->fail_retry) {
     PetscCheck(!cloth->system->fail_error, PetscObjectComm((PetscObject)cloth), PETSC_ERR_NOT_CONVERGED,
                "Step %" PetscInt_FMT " (t = %g): the linear solve failed, %s after %" PetscInt_FMT
                " iterations, relative residual %g%s. Raise -ksp_max_it, change -ksp_type/-pc_type, lower -hc_dt, or pass -hc_ksp_fail warn to go on",

@@ -26,6 +26,7 @@ typedef struct {
 struct _ClothSystem {
   /* options */
   PetscBool       fail_error;     /* -hc_ksp_fail error */
+  PetscBool       fail_retry;     /* -hc_adapt_tol: a failed solve is reported, and the step retried smaller (integrators/adapt.c) */
   PetscBool       explicit_guess; /* -hc_initial_guess explicit: dv0 = h M^-1 f, as in the paper */
   PetscBool       fallback;       /* -hc_ksp_fallback cg: a failed solve goes on by CG */
   PetscBool       fallback_noted; /* the run said so, once */
