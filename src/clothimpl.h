@@ -159,9 +159,18 @@ typedef struct {
   PetscInt           ksp_iterations, newton_iterations, contacts, ksp_fallbacks, solver, stiff_subregions;
   PetscReal          ksp_residual, newton_residual, solver_estimate;
   PetscInt           substeps, rejected_substeps;    /* -hc_adapt_tol: accepted and rejected */
+  PetscInt           integrator_fallbacks;           /* steps the integrator took again by a safer method (bdf2: backward Euler) */
   PetscReal          dt_min, dt_max, error_estimate; /* of the accepted substeps: their sizes, the largest estimated error */
   KSPConvergedReason ksp_reason;
 } ClothStepReport;
+
+/* The velocities before a step's start that -hc_adapt_tol's controller keeps for the error
+   estimates (integrators/adapt.c): v[0] = v_{n-1}, v[1] = v_{n-2}, h[k] the steps that left them */
+typedef struct {
+  PetscInt  n; /* how many are known: 0, 1 or 2 */
+  Vec       v[2];
+  PetscReal h[2];
+} ClothPast;
 
 /* What differs between integrators (ts->ops in PETSc's TS is the model) */
 typedef struct _ClothOps {
@@ -170,9 +179,9 @@ typedef struct _ClothOps {
   PetscErrorCode (*split)(Cloth);                              /* which springs are implicit this step (NULL: none, no system) */
   PetscErrorCode (*configureksp)(Cloth, KSP);                  /* the type's default solver (NULL: it solves nothing) */
   PetscErrorCode (*step)(Cloth, ClothStepReport *);
-  PetscErrorCode (*estimate)(
-    Cloth, Vec, Vec, Vec,
-    PetscInt *); /* the last step's local error in position per particle, from its start (X0, V0), and the method's order (NULL: none, cloth/adapt.c) */
+  PetscErrorCode (*estimate)(Cloth, Vec, const ClothPast *, Vec, Vec, PetscInt *); /* the last step's local error from its start velocity V0, in position
+                                                                                   and velocity per particle, and the method's order (NULL: none,
+                                                                                   integrators/adapt.c) */
   PetscErrorCode (*rollback)(Cloth); /* the method data back to before the last step, which the controller rejected (NULL: it keeps none) */
   PetscErrorCode (*history)(
     Cloth, Vec *, Vec *,

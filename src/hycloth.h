@@ -51,24 +51,25 @@ typedef struct {
   PetscInt           ksp_iterations;
   PetscReal          ksp_residual; /* true relative residual ||b - A dv|| / ||b|| after the solve */
   KSPConvergedReason ksp_reason;
-  PetscInt           newton_iterations;   /* linearisations of the step: 1, the paper's, or more with -hc_newton_its */
-  PetscReal          newton_residual;     /* |R| / (|h f| + |M v|) of the backward Euler residual after them (0: not measured) */
-  PetscInt           contacts;            /* particles held on a collider inside the solve (-hc_contact solve) */
-  PetscInt           ksp_fallbacks;       /* solves of the step that failed and were taken on by CG (-hc_ksp_fallback) */
-  PetscInt           solver;              /* ClothSolverChoice of its (last) solve: which KSP solved, and why (-hc_solver) */
-  PetscReal          solver_estimate;     /* -hc_solver auto: the iterations predicted for the step's own KSP (0: none) */
-  PetscInt           stiff_subregions;    /* the subregions a stiff KSP solved (-hc_solver; per subregion with -hc_subregion_solve local) */
-  PetscReal          external_work;       /* the work done on the cloth so far from outside its energy: wind, drag, moving pins */
-  PetscInt           implicit_rows_min;   /* the fewest implicit particles a rank owns this step */
-  PetscInt           implicit_rows_max;   /* the most */
-  PetscInt           subregions_rank_min; /* the fewest subregions with particles on a rank (a crossing one counts on each) */
-  PetscInt           subregions_rank_max; /* the most */
-  PetscReal          rebalance_seconds;   /* -hc_rebalance: the repartition after this step took this long (0: none) */
-  PetscInt           substeps;            /* -hc_adapt_tol: the accepted substeps of this step (1 without it) */
-  PetscInt           rejected_substeps;   /* -hc_adapt_tol: those rejected and retried smaller */
-  PetscReal          dt_min, dt_max;      /* the accepted substeps' smallest and largest size (s) */
-  PetscReal          error_estimate;      /* -hc_adapt_tol: the largest estimated local error of its substeps, over the cloth's size (0: none) */
-  PetscReal          wall_seconds;        /* wall time of this step */
+  PetscInt           newton_iterations;    /* linearisations of the step: 1, the paper's, or more with -hc_newton_its */
+  PetscReal          newton_residual;      /* |R| / (|h f| + |M v|) of the backward Euler residual after them (0: not measured) */
+  PetscInt           contacts;             /* particles held on a collider inside the solve (-hc_contact solve) */
+  PetscInt           ksp_fallbacks;        /* solves of the step that failed and were taken on by CG (-hc_ksp_fallback) */
+  PetscInt           solver;               /* ClothSolverChoice of its (last) solve: which KSP solved, and why (-hc_solver) */
+  PetscReal          solver_estimate;      /* -hc_solver auto: the iterations predicted for the step's own KSP (0: none) */
+  PetscInt           stiff_subregions;     /* the subregions a stiff KSP solved (-hc_solver; per subregion with -hc_subregion_solve local) */
+  PetscReal          external_work;        /* the work done on the cloth so far from outside its energy: wind, drag, moving pins */
+  PetscInt           implicit_rows_min;    /* the fewest implicit particles a rank owns this step */
+  PetscInt           implicit_rows_max;    /* the most */
+  PetscInt           subregions_rank_min;  /* the fewest subregions with particles on a rank (a crossing one counts on each) */
+  PetscInt           subregions_rank_max;  /* the most */
+  PetscReal          rebalance_seconds;    /* -hc_rebalance: the repartition after this step took this long (0: none) */
+  PetscInt           substeps;             /* -hc_adapt_tol: the accepted substeps of this step (1 without it) */
+  PetscInt           rejected_substeps;    /* -hc_adapt_tol: those rejected and retried smaller */
+  PetscInt           integrator_fallbacks; /* substeps the integrator took again by a safer method: bdf2's that gained energy, as backward Euler */
+  PetscReal          dt_min, dt_max;       /* the accepted substeps' smallest and largest size (s) */
+  PetscReal          error_estimate;       /* -hc_adapt_tol: the largest estimated local error of its substeps, over the cloth's size (0: none) */
+  PetscReal          wall_seconds;         /* wall time of this step */
 } ClothStats;
 
 /* after MPI_Init, before PetscInitialize: every -options_file_yaml file opens and is valid YAML (0), or rank 0 says why (1) */

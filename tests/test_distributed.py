@@ -13,7 +13,7 @@ def run(tmp_path, name, args, ranks):
     return h5py.File(run_hycloth(args, ranks, tmp_path, output=tmp_path / f"{name}.h5").output, "r")
 
 
-@pytest.mark.parametrize("integrator", ["hybrid", "implicit"])
+@pytest.mark.parametrize("integrator", ["hybrid", "implicit", "hybrid_bdf2"])
 def test_positions_agree_across_ranks_and_partitioners(tmp_path, integrator):
     ref = run(tmp_path, "ref", CLOTH + ["-hc_integrator", integrator], 1)
     x_ref = ref["steps/000050/position"][:]

@@ -172,10 +172,12 @@ def test_rebalance_keeps_every_particle_spring_and_ghost(tmp_path, ranks):
     assert_same_mesh(f, ref, f"rebalanced on {ranks} ranks")
 
 
-@pytest.mark.parametrize("scene", ["sphere_drape", "tablecloth"])
-def test_rebalance_every_step_agrees_with_none(tmp_path, scene):
-    # a repartition after every step (any imbalance): the solver, contacts, colliders and wind start over each time
-    args = ["-options_file_yaml", REPO / "meshes" / f"{scene}.yaml", "-hc_steps", "12", "-hc_output_every", "12", "-ksp_rtol", "1e-10", "-hc_solver", "ksp"]
+@pytest.mark.parametrize("scene, integrator", [("sphere_drape", "hybrid"), ("tablecloth", "hybrid"), ("tablecloth", "hybrid_bdf2")])
+def test_rebalance_every_step_agrees_with_none(tmp_path, scene, integrator):
+    # a repartition after every step (any imbalance): the solver, contacts, colliders and wind start
+    # over each time; bdf2's previous state moves to the new partition
+    args = ["-options_file_yaml", REPO / "meshes" / f"{scene}.yaml", "-hc_steps", "12", "-hc_output_every", "12", "-ksp_rtol", "1e-10", "-hc_solver", "ksp",
+            "-hc_integrator", integrator]
     plain = run(tmp_path, "plain", args, 2)
     f = run(tmp_path, "every", args + ["-hc_rebalance", "1", "-hc_rebalance_threshold", "1.000001"], 2)
     s = f["stats"][()]

@@ -23,7 +23,7 @@ SCENE = ["-hc_nx", 8, "-hc_ny", 8, "-hc_dt", 2e-3, "-hc_output_every", 10,
          "-hc_effects", "gravity,wind,plane", "-hc_wind_velocity", "3,1,0",
          "-hc_wind_gust_amplitude", 0.5, "-hc_wind_gust_frequency", 2,
          "-hc_plane_point", "0,0,-1.2", "-hc_pin_velocity", "0,0,-1"]
-INTEGRATORS = ["explicit", "rk4", "implicit", "hybrid"]
+INTEGRATORS = ["explicit", "rk4", "implicit", "hybrid", "bdf2", "hybrid_bdf2"]  # bdf2's checkpoint keeps its previous state
 STEP_OF = {"explicit": 2e-4, "rk4": 2e-4}  # explicit ones at a step they are stable at
 
 

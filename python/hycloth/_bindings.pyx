@@ -59,6 +59,7 @@ cdef extern from "hycloth.h" nogil:
         PetscReal rebalance_seconds
         PetscInt  substeps
         PetscInt  rejected_substeps
+        PetscInt  integrator_fallbacks
         PetscReal dt_min
         PetscReal dt_max
         PetscReal error_estimate

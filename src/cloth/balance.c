@@ -19,6 +19,7 @@
 #include "system/system.h"
 #include "contact/contact.h"
 #include "integrators/integrators.h"
+#include "integrators/adapt.h"
 
 #define IMBALANCE 1.1
 
@@ -114,6 +115,71 @@ PetscErrorCode ClothBalanceSetUp(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* What a step depends on besides the state, carried across a repartition in input order: the
+   integrator's history (bdf2's previous state) and -hc_adapt_tol's past velocities */
+typedef struct {
+  Vec       history[2], past[2]; /* in input order (NULL: none) */
+  PetscReal hprev;               /* the history's step (0: none) */
+  PetscInt  npast;
+} Carried;
+
+static PetscErrorCode ToNatural(Cloth cloth, Vec v, Vec *natural)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDuplicate(cloth->layout.natural, natural));
+  PetscCall(VecScatterBegin(cloth->layout.to_natural, v, *natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(cloth->layout.to_natural, v, *natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode FromNatural(Cloth cloth, Vec *natural, Vec v)
+{
+  PetscFunctionBegin;
+  PetscCall(VecScatterBegin(cloth->layout.to_natural, *natural, v, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecScatterEnd(cloth->layout.to_natural, *natural, v, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecDestroy(natural));
+  PetscFunctionReturn(0);
+}
+
+/* while the old partition's scatter exists */
+static PetscErrorCode CarryOut(Cloth cloth, Carried *c)
+{
+  PetscFunctionBegin;
+  PetscCall(PetscMemzero(c, sizeof(*c)));
+  if (cloth->ops->history) {
+    Vec        prev[2];
+    PetscReal *hprev;
+
+    PetscCall(cloth->ops->history(cloth, &prev[0], &prev[1], &hprev));
+    c->hprev = *hprev;
+    if (c->hprev > 0)
+      for (PetscInt k = 0; k < 2; k++) PetscCall(ToNatural(cloth, prev[k], &c->history[k]));
+  }
+  c->npast = cloth->adapt->past.n;
+  for (PetscInt k = 0; k < c->npast; k++) PetscCall(ToNatural(cloth, cloth->adapt->past.v[k], &c->past[k]));
+  PetscFunctionReturn(0);
+}
+
+/* into the new partition's integrator and controller, which then step on as before */
+static PetscErrorCode CarryIn(Cloth cloth, Carried *c)
+{
+  PetscFunctionBegin;
+  if (c->hprev > 0) {
+    Vec        prev[2];
+    PetscReal *hprev;
+
+    PetscCall(cloth->ops->history(cloth, &prev[0], &prev[1], &hprev));
+    for (PetscInt k = 0; k < 2; k++) PetscCall(FromNatural(cloth, &c->history[k], prev[k]));
+    *hprev = c->hprev;
+  }
+  for (PetscInt k = 0; k < c->npast; k++) {
+    PetscCall(VecDuplicate(cloth->V, &cloth->adapt->past.v[k]));
+    PetscCall(FromNatural(cloth, &c->past[k], cloth->adapt->past.v[k]));
+  }
+  cloth->adapt->past.n = c->npast;
+  PetscFunctionReturn(0);
+}
+
 /* -hc_rebalance: after a step, the partition again weighed by that step's implicit particles, when
    they are imbalanced past the threshold; *seconds: what it took (0: it did not) */
 PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
@@ -123,6 +189,7 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   PetscInt      *flag, *block;
   PetscLogDouble t0, t1;
   Vec            X, V;
+  Carried        carried;
 
   PetscFunctionBegin;
   *seconds = 0;
@@ -145,6 +212,7 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   PetscCall(VecScatterEnd(cloth->layout.to_natural, cloth->X, X, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterBegin(cloth->layout.to_natural, cloth->V, V, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterEnd(cloth->layout.to_natural, cloth->V, V, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(CarryOut(cloth, &carried));
   /* everything made for the old partition */
   if (cloth->ops->destroy) PetscCall(cloth->ops->destroy(cloth));
   PetscCall(ClothNewtonReset(cloth->newton));
@@ -167,6 +235,7 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   PetscCall(ClothGhostUpdate(cloth, cloth->V));
   PetscCall(ClothSplitSetUp(cloth));
   if (cloth->ops->setup) PetscCall(cloth->ops->setup(cloth));
+  PetscCall(CarryIn(cloth, &carried));
   PetscCall(ClothContactSetUp(cloth)); /* the system's KSPs stayed: the next matrix resets them */
   cloth->layout.rebalances++;
   PetscCall(PetscLogEventEnd(CLOTH_Rebalance, cloth, 0, 0, 0));

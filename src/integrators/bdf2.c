@@ -17,10 +17,14 @@
    h omega = 0.45, the criterion's bound for undamped springs).
 
    The first step (and the first after a restart without a history) is backward Euler. The local
-   error estimate is C(omega) h^3 x''' with C = (1 + omega)^2 / (6 omega (1 + 2 omega)) (2/9 at
-   constant steps) and x''' = v'' from the last three velocities' divided differences. */
+   error estimate is C(omega) h^3 times the third derivative, C = (1 + omega)^2 / (6 omega (1 + 2
+   omega)) (2/9 at constant steps), from the velocities' divided differences. */
 #include "integrators.h"
 #include "system/system.h"
+#include "parallel/parallel.h"
+
+/* the energy a step may gain, in units of the cloth's energy scale: round-off (as newton.c's) */
+#define ENERGY_ROUNDOFF 1e-10
 
 typedef struct {
   ClothEuler euler;        /* first: ClothStep_EulerAt reads cloth->data as its own */
@@ -29,6 +33,7 @@ typedef struct {
   Vec        Xold, Vold;   /* the state before that, kept for the estimate and a rollback */
   PetscReal  hold;         /* the step from it */
   Vec        W;            /* v* - v^: where the step is linearised */
+  PetscBool  by_euler;     /* the last step was backward Euler's: the first, or one that fell back */
 } ClothBDF2;
 
 static void Swap(Vec *a, Vec *b)
@@ -37,6 +42,20 @@ static void Swap(Vec *a, Vec *b)
 
   *a = *b;
   *b = t;
+}
+
+/* Whether the step from the energy start[] (at x, v) to the current state gains energy beyond the
+   work done on the cloth in it */
+static PetscErrorCode GainsEnergy(Cloth cloth, const PetscReal start[2], PetscBool *gains)
+{
+  PetscReal k, p, work;
+
+  PetscFunctionBegin;
+  PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, &k, &p));
+  PetscCall(ClothWorkOfStep(cloth, cloth->X, cloth->V, &work, NULL));
+  *gains = (PetscBool) !(k + p <= start[0] + start[1] + work + ENERGY_ROUNDOFF * cloth->blowup->energy_scale);
+  PetscFunctionReturn(0);
 }
 
 static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
@@ -50,11 +69,15 @@ static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
   PetscCall(VecCopy(cloth->V, bdf->Vold));
   Swap(&bdf->Xold, &bdf->Xprev);
   Swap(&bdf->Vold, &bdf->Vprev);
-  bdf->hold = bdf->hprev;
+  bdf->hold     = bdf->hprev;
+  bdf->by_euler = (PetscBool)(bdf->hold == 0);
   if (bdf->hold == 0) PetscCall(ClothStep_EulerAt(cloth, NULL, report)); /* no history: backward Euler, the paper's step */
   else {
     const PetscReal omega = h / bdf->hold, a = PetscSqr(1 + omega) / (1 + 2 * omega), b = PetscSqr(omega) / (1 + 2 * omega);
+    PetscReal       start[2];
+    PetscBool       gains = PETSC_FALSE;
 
+    PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, &start[0], &start[1]));
     /* W = v* - v^ = (1 + omega - a) v - (omega - b) v_old, then (x^, v^) in place of the state */
     PetscCall(VecAXPBYPCZ(bdf->W, 1 + omega - a, b - omega, 0, cloth->V, bdf->Vold));
     PetscCall(VecAXPBY(cloth->X, -b, a, bdf->Xold));
@@ -62,29 +85,60 @@ static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
     cloth->dt = h * (1 + omega) / (1 + 2 * omega);
     PetscCall(ClothStep_EulerAt(cloth, bdf->W, report));
     cloth->dt = h;
+    PetscCall(GainsEnergy(cloth, start, &gains));
+    if (gains) {
+      ClothStepReport be;
+
+      /* BDF2 is A-stable, but not energy-stable on stiff nonlinear springs: where its step gains
+         energy the step is taken again as backward Euler from the start, which does not */
+      PetscCall(PetscMemzero(&be, sizeof(be)));
+      PetscCall(VecCopy(bdf->Xprev, cloth->X));
+      PetscCall(VecCopy(bdf->Vprev, cloth->V));
+      PetscCall(ClothGhostUpdate(cloth, cloth->X));
+      PetscCall(ClothGhostUpdate(cloth, cloth->V));
+      cloth->blowup->end_power_known = PETSC_FALSE;
+      PetscCall(ClothStep_EulerAt(cloth, NULL, &be));
+      be.ksp_iterations += report->ksp_iterations;
+      be.newton_iterations += report->newton_iterations;
+      be.ksp_fallbacks += report->ksp_fallbacks;
+      *report                      = be;
+      report->integrator_fallbacks = 1;
+      bdf->by_euler                = PETSC_TRUE;
+    }
   }
   bdf->hprev = h;
   PetscFunctionReturn(0);
 }
 
-/* C(omega) h^3 v'' with v'' = 2 ((v' - v) / h - (v - v_prev) / h_prev) / (h + h_prev), v the start's
-   (V0); backward Euler's estimate after a step without history */
-static PetscErrorCode Estimate_BDF2(Cloth cloth, Vec X0, Vec V0, Vec E, PetscInt *order)
+/* BDF2's local error is C(omega) h^3 times the third derivative: in position 2 C h^3 v[t', t, t_1]
+   (the third derivative of x is the second of v), in velocity 6 C h^3 v[t', t, t_1, t_2], from the
+   velocities' divided differences (0 without the velocities they need); backward Euler's after a
+   step taken by it (without history, or fallen back) */
+static PetscErrorCode Estimate_BDF2(Cloth cloth, Vec V0, const ClothPast *past, Vec Ex, Vec Ev, PetscInt *order)
 {
   ClothBDF2      *bdf = (ClothBDF2 *)cloth->data;
-  const PetscReal h = cloth->dt, hp = bdf->hold;
+  const PetscReal h   = cloth->dt;
 
   PetscFunctionBegin;
-  if (hp == 0) {
-    PetscCall(ClothEstimate_Euler(cloth, X0, V0, E, order));
+  if (bdf->by_euler || !past->n) {
+    PetscCall(ClothEstimate_Euler(cloth, V0, past, Ex, Ev, order));
     PetscFunctionReturn(0);
   }
   {
-    const PetscReal omega = h / hp, C = PetscSqr(1 + omega) / (6 * omega * (1 + 2 * omega)), s = C * h * h * h * 2 / (h + hp);
+    const PetscReal h1 = past->h[0], omega = h / h1, C = PetscSqr(1 + omega) / (6 * omega * (1 + 2 * omega)), h3 = h * h * h;
+    /* v[t', t, t_1] = c0 v' + c1 v + c2 v_1 */
+    const PetscReal c0 = 1 / (h * (h + h1)), c2 = 1 / (h1 * (h + h1)), c1 = -c0 - c2;
 
-    /* s ((v' - v) / h - (v - v_prev) / hp) */
-    PetscCall(VecAXPBYPCZ(E, s / h, -s / h - s / hp, 0, cloth->V, V0));
-    PetscCall(VecAXPY(E, s / hp, bdf->Vold));
+    PetscCall(VecAXPBYPCZ(Ex, 2 * C * h3 * c0, 2 * C * h3 * c1, 0, cloth->V, V0));
+    PetscCall(VecAXPY(Ex, 2 * C * h3 * c2, past->v[0]));
+    if (past->n > 1) {
+      const PetscReal h2 = past->h[1];
+      /* v[t, t_1, t_2] = d0 v + d1 v_1 + d2 v_2; the third difference is (v[t', t, t_1] - v[t, t_1, t_2]) / (h + h1 + h2) */
+      const PetscReal d0 = 1 / (h1 * (h1 + h2)), d2 = 1 / (h2 * (h1 + h2)), d1 = -d0 - d2, s = 6 * C * h3 / (h + h1 + h2);
+
+      PetscCall(VecAXPBYPCZ(Ev, s * c0, s * (c1 - d0), 0, cloth->V, V0));
+      PetscCall(VecAXPBYPCZ(Ev, s * (c2 - d1), -s * d2, 1, past->v[0], past->v[1]));
+    } else PetscCall(VecSet(Ev, 0));
   }
   *order = 2;
   PetscFunctionReturn(0);

@@ -47,15 +47,24 @@ PetscErrorCode ClothDestroy_Euler(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-/* The local error of the step from (X0, V0) in position: the step's x' = x + h v' against the
-   trapezoidal x + h (v + v')/2, a second-order step from the same state, differ by h (v' - v)/2
-   (as PETSc's TSTHETA estimates backward Euler's by its backward differences). Order 1. */
-PetscErrorCode ClothEstimate_Euler(Cloth cloth, Vec X0, Vec V0, Vec E, PetscInt *order)
+/* The local error of the step from velocity V0: backward Euler's is h^2/2 times the second
+   derivative, in position h (v' - v)/2 (the step's x' = x + h v' against the trapezoidal
+   x + h (v + v')/2), in velocity h^2 v[t', t, t_prev] from the velocities' divided difference
+   (PETSc's TSTHETA estimates so, by backward differences), 0 without a previous velocity. Order 1. */
+PetscErrorCode ClothEstimate_Euler(Cloth cloth, Vec V0, const ClothPast *past, Vec Ex, Vec Ev, PetscInt *order)
 {
+  const PetscReal h = cloth->dt;
+
   PetscFunctionBegin;
-  (void)X0;
-  PetscCall(VecWAXPY(E, -1.0, V0, cloth->V));
-  PetscCall(VecScale(E, 0.5 * cloth->dt));
+  PetscCall(VecWAXPY(Ex, -1.0, V0, cloth->V));
+  PetscCall(VecScale(Ex, 0.5 * h));
+  if (past->n) {
+    const PetscReal h1 = past->h[0];
+
+    /* h^2 ((v' - v) / h - (v - v_prev) / h1) / (h + h1) */
+    PetscCall(VecAXPBYPCZ(Ev, h / (h + h1), -(h / (h + h1)) * (1 + h / h1), 0, cloth->V, V0));
+    PetscCall(VecAXPY(Ev, h * h / (h1 * (h + h1)), past->v[0]));
+  } else PetscCall(VecSet(Ev, 0));
   *order = 1;
   PetscFunctionReturn(0);
 }

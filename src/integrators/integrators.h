@@ -31,7 +31,7 @@ typedef struct {
 } ClothEuler;
 PETSC_INTERN PetscErrorCode ClothEulerSetUpData(Cloth, ClothEuler *);
 PETSC_INTERN PetscErrorCode ClothEulerDestroyData(ClothEuler *);
-PETSC_INTERN PetscErrorCode ClothEstimate_Euler(Cloth, Vec, Vec, Vec, PetscInt *);
+PETSC_INTERN PetscErrorCode ClothEstimate_Euler(Cloth, Vec, const ClothPast *, Vec, Vec, PetscInt *);
 PETSC_INTERN PetscErrorCode ClothSetUp_Euler(Cloth);
 PETSC_INTERN PetscErrorCode ClothStep_Euler(Cloth, ClothStepReport *);
 PETSC_INTERN PetscErrorCode ClothStep_EulerAt(Cloth, Vec, ClothStepReport *);

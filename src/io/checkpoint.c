@@ -9,11 +9,70 @@
 #include "split/split.h"
 #include "system/system.h"
 #include "integrators/integrators.h"
+#include "integrators/adapt.h"
 #include "parallel/parallel.h"
 #include <fcntl.h>
 #include <unistd.h>
 
 #define CHECKPOINT_FORMAT "hycloth checkpoint 1"
+
+/* -hc_adapt_tol's controller: its next substep, what it holds back after a rejection, and the past
+   velocities of its estimates */
+static PetscErrorCode AdaptWrite(Cloth cloth, const char tmp[], hid_t file)
+{
+  ClothAdapt adapt = cloth->adapt;
+  double     next = adapt->h, h[2] = {adapt->past.h[0], adapt->past.h[1]};
+  PetscInt   counts[3] = {adapt->past.n, adapt->no_increase, adapt->rejected_last};
+
+  PetscFunctionBegin;
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "adapt_next_dt", H5T_NATIVE_DOUBLE, &next));
+  if (!adapt->tol) PetscFunctionReturn(0);
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "adapt_past", H5T_NATIVE_PETSCINT, &counts[0]));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "adapt_no_increase", H5T_NATIVE_PETSCINT, &counts[1]));
+  PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "adapt_rejected_last", H5T_NATIVE_PETSCINT, &counts[2]));
+  for (PetscInt k = 0; k < adapt->past.n; k++) {
+    char name[32];
+
+    PetscCall(PetscSNPrintf(name, sizeof(name), "adapt_velocity_%d", (int)k + 1));
+    PetscCall(ClothH5WriteNatural(cloth, tmp, file, name, adapt->past.v[k]));
+    PetscCall(PetscSNPrintf(name, sizeof(name), "adapt_dt_%d", (int)k + 1));
+    PetscCall(ClothH5WriteAttribute(cloth, tmp, file, name, H5T_NATIVE_DOUBLE, &h[k]));
+  }
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode AdaptRead(Cloth cloth, const char path[], hid_t file)
+{
+  ClothAdapt adapt = cloth->adapt;
+  double     value;
+  PetscInt   counts[3];
+
+  PetscFunctionBegin;
+  if (H5Aexists(file, "adapt_next_dt") > 0) {
+    PetscCall(ClothH5ReadAttribute(cloth, path, file, "adapt_next_dt", H5T_NATIVE_DOUBLE, &value));
+    adapt->h = value;
+  }
+  if (!adapt->tol || H5Aexists(file, "adapt_past") <= 0) PetscFunctionReturn(0);
+  PetscCall(ClothH5ReadAttribute(cloth, path, file, "adapt_past", H5T_NATIVE_PETSCINT, &counts[0]));
+  PetscCall(ClothH5ReadAttribute(cloth, path, file, "adapt_no_increase", H5T_NATIVE_PETSCINT, &counts[1]));
+  PetscCall(ClothH5ReadAttribute(cloth, path, file, "adapt_rejected_last", H5T_NATIVE_PETSCINT, &counts[2]));
+  PetscCheck(counts[0] >= 0 && counts[0] <= 2, PetscObjectComm((PetscObject)cloth), PETSC_ERR_FILE_UNEXPECTED,
+             "-hc_restart %s: adapt_past is %" PetscInt_FMT ", not 0, 1 or 2: the file is damaged", path, counts[0]);
+  adapt->no_increase   = counts[1];
+  adapt->rejected_last = (PetscBool)(counts[2] != 0);
+  for (PetscInt k = 0; k < counts[0]; k++) {
+    char name[32];
+
+    if (!adapt->past.v[k]) PetscCall(VecDuplicate(cloth->V, &adapt->past.v[k]));
+    PetscCall(PetscSNPrintf(name, sizeof(name), "adapt_velocity_%d", (int)k + 1));
+    PetscCall(ClothH5ReadNatural(cloth, path, file, name, adapt->past.v[k]));
+    PetscCall(PetscSNPrintf(name, sizeof(name), "adapt_dt_%d", (int)k + 1));
+    PetscCall(ClothH5ReadAttribute(cloth, path, file, name, H5T_NATIVE_DOUBLE, &value));
+    adapt->past.h[k] = value;
+  }
+  adapt->past.n = counts[0];
+  PetscFunctionReturn(0);
+}
 
 PetscErrorCode ClothCheckpointWrite(Cloth cloth)
 {
@@ -56,6 +115,22 @@ PetscErrorCode ClothCheckpointWrite(Cloth cloth)
   PetscCall(ClothH5WriteStringAttribute(cloth, tmp, file, "settings", cloth->run.settings));
   PetscCall(ClothH5WriteNatural(cloth, tmp, file, "position", cloth->X));
   PetscCall(ClothH5WriteNatural(cloth, tmp, file, "velocity", cloth->V));
+  /* the integrator's history (bdf2's state before this one) and the controller's next substep: a
+     resumed run steps as the uninterrupted one */
+  if (cloth->ops->history) {
+    Vec        Xprev, Vprev;
+    PetscReal *hprev;
+
+    PetscCall(cloth->ops->history(cloth, &Xprev, &Vprev, &hprev));
+    if (*hprev > 0) {
+      double h = *hprev;
+
+      PetscCall(ClothH5WriteNatural(cloth, tmp, file, "position_previous", Xprev));
+      PetscCall(ClothH5WriteNatural(cloth, tmp, file, "velocity_previous", Vprev));
+      PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "dt_previous", H5T_NATIVE_DOUBLE, &h));
+    }
+  }
+  PetscCall(AdaptWrite(cloth, tmp, file));
   /* the total-energy check's balance (blowup.c), after the state: a disk that fills in the state's
      datasets fails there as before, where the ranks fail alike */
   PetscCall(ClothH5WriteAttribute(cloth, tmp, file, "initial_energy", H5T_NATIVE_DOUBLE, &initial));
@@ -160,6 +235,18 @@ static PetscErrorCode RestartReadFile(Cloth cloth, hid_t file)
     PetscCall(MPIU_Allreduce(&finite, &all, 1, MPIU_BOOL, MPI_LAND, comm));
     PetscCheck(all, comm, PETSC_ERR_FILE_UNEXPECTED, "-hc_restart %s holds a state that is not finite: it is damaged", path);
   }
+  if (cloth->ops->history && H5Lexists(file, "position_previous", H5P_DEFAULT) > 0) {
+    Vec        Xprev, Vprev;
+    PetscReal *hprev;
+    double     h;
+
+    PetscCall(cloth->ops->history(cloth, &Xprev, &Vprev, &hprev));
+    PetscCall(ClothH5ReadNatural(cloth, path, file, "position_previous", Xprev));
+    PetscCall(ClothH5ReadNatural(cloth, path, file, "velocity_previous", Vprev));
+    PetscCall(ClothH5ReadAttribute(cloth, path, file, "dt_previous", H5T_NATIVE_DOUBLE, &h));
+    *hprev = h;
+  }
+  PetscCall(AdaptRead(cloth, path, file));
   cloth->step                 = step;
   cloth->run.restart_step     = step;
   cloth->time                 = step * cloth->dt; /* as ClothStep computes it */

@@ -29,7 +29,7 @@ typedef struct {
   double rebalance_seconds;
   int    subregions_rank_min, subregions_rank_max, stiff_subregions;
   double external_work;
-  int    substeps, rejected_substeps;
+  int    substeps, rejected_substeps, integrator_fallbacks;
   double dt_min, dt_max, error_estimate;
 } StatsRow;
 
@@ -167,6 +167,7 @@ static hid_t StatsType(void)
   STATS_FIELD(external_work, H5T_NATIVE_DOUBLE);
   STATS_FIELD(substeps, H5T_NATIVE_INT);
   STATS_FIELD(rejected_substeps, H5T_NATIVE_INT);
+  STATS_FIELD(integrator_fallbacks, H5T_NATIVE_INT);
   STATS_FIELD(dt_min, H5T_NATIVE_DOUBLE);
   STATS_FIELD(dt_max, H5T_NATIVE_DOUBLE);
   STATS_FIELD(error_estimate, H5T_NATIVE_DOUBLE);
@@ -501,36 +502,37 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   /* the row goes to the file as it is in memory, padding too: zero it, so the file holds no heap
      contents and two runs' files are equal byte for byte */
   PetscCall(PetscMemzero(row, sizeof(*row)));
-  row->step                = (int)s->step;
-  row->time                = s->time;
-  row->kinetic_energy      = s->kinetic_energy;
-  row->potential_energy    = s->potential_energy;
-  row->implicit_particles  = (int)s->implicit_particles;
-  row->subregions          = (int)s->subregions;
-  row->largest_subregion   = (int)s->largest_subregion;
-  row->crossing_subregions = (int)s->crossing_subregions;
-  row->ksp_iterations      = (int)s->ksp_iterations;
-  row->ksp_residual        = s->ksp_residual;
-  row->ksp_reason          = (int)s->ksp_reason;
-  row->newton_iterations   = (int)s->newton_iterations;
-  row->newton_residual     = s->newton_residual;
-  row->contacts            = (int)s->contacts;
-  row->ksp_fallbacks       = (int)s->ksp_fallbacks;
-  row->wall_seconds        = s->wall_seconds;
-  row->solver              = (int)s->solver;
-  row->solver_estimate     = s->solver_estimate;
-  row->implicit_rows_min   = (int)s->implicit_rows_min;
-  row->implicit_rows_max   = (int)s->implicit_rows_max;
-  row->rebalance_seconds   = s->rebalance_seconds;
-  row->subregions_rank_min = (int)s->subregions_rank_min;
-  row->subregions_rank_max = (int)s->subregions_rank_max;
-  row->stiff_subregions    = (int)s->stiff_subregions;
-  row->external_work       = s->external_work;
-  row->substeps            = (int)s->substeps;
-  row->rejected_substeps   = (int)s->rejected_substeps;
-  row->dt_min              = s->dt_min;
-  row->dt_max              = s->dt_max;
-  row->error_estimate      = s->error_estimate;
+  row->step                 = (int)s->step;
+  row->time                 = s->time;
+  row->kinetic_energy       = s->kinetic_energy;
+  row->potential_energy     = s->potential_energy;
+  row->implicit_particles   = (int)s->implicit_particles;
+  row->subregions           = (int)s->subregions;
+  row->largest_subregion    = (int)s->largest_subregion;
+  row->crossing_subregions  = (int)s->crossing_subregions;
+  row->ksp_iterations       = (int)s->ksp_iterations;
+  row->ksp_residual         = s->ksp_residual;
+  row->ksp_reason           = (int)s->ksp_reason;
+  row->newton_iterations    = (int)s->newton_iterations;
+  row->newton_residual      = s->newton_residual;
+  row->contacts             = (int)s->contacts;
+  row->ksp_fallbacks        = (int)s->ksp_fallbacks;
+  row->wall_seconds         = s->wall_seconds;
+  row->solver               = (int)s->solver;
+  row->solver_estimate      = s->solver_estimate;
+  row->implicit_rows_min    = (int)s->implicit_rows_min;
+  row->implicit_rows_max    = (int)s->implicit_rows_max;
+  row->rebalance_seconds    = s->rebalance_seconds;
+  row->subregions_rank_min  = (int)s->subregions_rank_min;
+  row->subregions_rank_max  = (int)s->subregions_rank_max;
+  row->stiff_subregions     = (int)s->stiff_subregions;
+  row->external_work        = s->external_work;
+  row->substeps             = (int)s->substeps;
+  row->rejected_substeps    = (int)s->rejected_substeps;
+  row->integrator_fallbacks = (int)s->integrator_fallbacks;
+  row->dt_min               = s->dt_min;
+  row->dt_max               = s->dt_max;
+  row->error_estimate       = s->error_estimate;
   PetscFunctionReturn(0);
 }
 
