@@ -39,6 +39,11 @@ def save(fig, legend_ax, path, fontsize=7):
     plt.close(fig)
 
 
+def method_colour(method):
+    """One colour per method, the same in every panel (there are more methods than the default cycle's 10 colours)."""
+    return plt.get_cmap("tab20")(METHOD_ORDER.index(method) % 20)
+
+
 def plot_pareto(sweep, scenes, references, path):
     fig, axes = panels(len(scenes))
     for ax, sc in zip(axes, scenes):
@@ -47,33 +52,45 @@ def plot_pareto(sweep, scenes, references, path):
             mine = [r for r in rows if r["method"] == method and good(r)]
             if not mine:
                 continue
+            colour = method_colour(method)
             ax.scatter([r["seconds_per_simulated_second"] for r in mine], [r["position_error"] for r in mine],
-                       s=12, alpha=0.35, marker=MARKERS[method])
+                       s=12, alpha=0.35, marker=MARKERS[method], color=colour)
             front = pareto(mine)
+            # the adaptive runs dashed: their points are tolerances, not steps
             ax.plot([r["seconds_per_simulated_second"] for r in front], [r["position_error"] for r in front],
-                    marker=MARKERS[method], label=method, color=ax.collections[-1].get_facecolor()[0][:3])
+                    marker=MARKERS[method], label=method, color=colour, ls="--" if method.endswith(" adaptive") else "-")
         ax.axhline(references[sc]["change"], color="k", ls=":", lw=1, label="reference: change on halving its step")
         log_axes(ax)
         ax.set_xlabel("wall seconds per simulated second")
         ax.set_ylabel("RMS position error / cloth size")
         ax.set_title(sc)
-    save(fig, axes[0], path)
+    # one legend for every panel, below them: the methods are too many to sit on one panel
+    handles = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    order = [m for m in METHOD_ORDER if m in handles] + [k for k in handles if k not in METHOD_ORDER]
+    fig.legend([handles[k] for k in order], order, loc="lower center", ncol=4, fontsize=8)
+    legend_inches = 0.2 + 0.22 * math.ceil(len(order) / 4)
+    fig.tight_layout(rect=(0, legend_inches / fig.get_size_inches()[1], 1, 1))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
-def plot_omega(sweep, scenes, plan, path):
+def plot_omega(sweep, scenes, scene_set, path):
     fig, axes = panels(len(scenes), height=3.8)
     for ax, sc in zip(axes, scenes):
-        for w in plan.omegas:
-            rows = sorted((r for r in by(sweep, scene=sc, method="hybrid+SOR sweeps", omega=w) if r["dt"] == plan.sor_dt),
+        for w in scene_set.omegas:
+            rows = sorted((r for r in by(sweep, scene=sc, method="hybrid+SOR sweeps", omega=w) if r["dt"] == scene_set.sor_dt),
                           key=lambda r: r["sweeps"])
             ax.plot([r["sweeps"] for r in rows], [r["position_error"] if good(r) else math.nan for r in rows],
                     "o-", label=f"omega {w:g}")
-        solved = [r for r in by(sweep, scene=sc, method="hybrid+SOR rtol") if r["dt"] == plan.sor_dt and good(r)]
+        solved = [r for r in by(sweep, scene=sc, method="hybrid+SOR rtol") if r["dt"] == scene_set.sor_dt and good(r)]
         if solved:
             ax.axhline(solved[0]["position_error"], color="k", ls="--", lw=1, label="solved to rtol 1e-6")
         ax.set_xscale("log", base=2)
         log_axes(ax, x=False)
-        ax.set_xlabel(f"SOR sweeps per step (dt {plan.sor_dt:g} s)")
+        ax.set_xlabel(f"SOR sweeps per step (dt {scene_set.sor_dt:g} s)")
         ax.set_ylabel("RMS position error / cloth size")
         ax.set_title(sc)
     save(fig, axes[0], path)
