@@ -198,8 +198,9 @@ def read(path, ok, message, steps, dt, frame=FRAME):
 
 
 def run(scene, config, work, repeats=1):
-    """Runs `config` on `scene` `repeats` times (only once if it fails) in the directory `work`;
-    the frames come from the first run, the cost is the median over all of them."""
+    """Runs `config` on `scene` `repeats` times (only once if it fails or takes over LONG_RUN
+    seconds) in the directory `work`; the frames come from the first run, the cost is the median
+    over all of them."""
     return more_repeats(None, scene, config, work, repeats)
 
 
@@ -218,7 +219,7 @@ def more_repeats(first, scene, config, work, repeats):
         walls += result.walls
         first = first or result
         output.unlink()
-        if not result.ok:
+        if not result.ok or sum(walls) > LONG_RUN:
             break
     first.walls = walls
     return first
@@ -257,6 +258,10 @@ CANDIDATE_DTS = [2e-2, 1e-2, 5e-3, 4e-3, 2.5e-3, 2e-3, 1e-3, 5e-4, 4e-4, 2.5e-4,
                  2.5e-5, 2e-5, 1e-5, 5e-6]
 # The integrators with an error estimate, which -hc_adapt_tol can drive (rk4 has none)
 ADAPTIVE = ["implicit", "hybrid", "bdf2", "hybrid_bdf2"]
+FIRST_ORDER = ["implicit", "hybrid"]
+# a run that takes longer than this (s) is timed once: its own length averages the noise the
+# median of repeats is there for
+LONG_RUN = 10.0
 
 
 # A configuration named for its solver solves with it every step: the solver policy (-hc_solver
@@ -315,6 +320,10 @@ class Plan:
     order_dts: dict                # method -> steps
     order_reference_dt: float
     candidate_dts: list = field(default_factory=lambda: list(CANDIDATE_DTS))
+    # first-order methods (backward Euler: implicit, hybrid) stop at this tolerance: below it they
+    # take about 1e5 substeps per simulated second (the quick study at 1e-4: 54 000 on 0.5 s of
+    # the stiff drape, 6.6 s per frame for implicit), which the study cannot afford
+    first_order_min_tol: float = 1e-3
 
     @property
     def sets(self):
@@ -444,7 +453,8 @@ def adaptive_configs(plan, sc, ranks=1):
     """Each adaptive integrator at each tolerance, its substeps chosen below the scene's frame
     interval (-hc_dt, the largest substep)."""
     return [Config(adaptive_method(m), m, sc.frame, ["-hc_adapt_tol", tol], {"tol": tol}, ranks)
-            for m in plan.adapt_integrators for tol in plan.adapt_tols]
+            for m in plan.adapt_integrators for tol in plan.adapt_tols
+            if m not in FIRST_ORDER or tol >= plan.first_order_min_tol]
 
 
 FIG2_METHODS = [Config("rk4", "rk4", 0), Config("explicit", "explicit", 0), Config("implicit+CG", "implicit", 0, OWN_KSP),

@@ -92,10 +92,12 @@ def configurations(plan):
                    "solver policy (`-hc_solver auto`: stiff steps go to a sparse Cholesky solve), and the default step, iterated "
                    "by Newton where the paper's single linearisation gains energy (`-hc_newton_its 20`).")
     bullets.append(f"- **Adaptive runs** (every scene): {', '.join(f'`{m}`' for m in plan.adapt_integrators)} with `-hc_adapt_tol` "
-                   f"{', '.join(f'{t:g}' for t in plan.adapt_tols)} and `-hc_dt` the scene's frame interval, the largest substep: "
-                   "the controller (PETSc's TSAdaptBasic rule) chooses every substep below it so that each one's estimated local "
-                   "error in position (RMS over the free particles) stays below tol times the cloth's size; the cost counts the "
-                   "rejected substeps too. Their methods are named `<integrator> adaptive`; the CSV has `tol`, `substeps` and "
+                   f"{', '.join(f'{t:g}' for t in plan.adapt_tols)} (the first-order implicit and hybrid down to "
+                   f"{plan.first_order_min_tol:g} only: below it they take about 1e5 substeps per simulated second) and `-hc_dt` "
+                   "the scene's frame interval, the largest substep: the controller (PETSc's TSAdaptBasic rule) chooses every "
+                   "substep below it so that each one's estimated local error in position (RMS over the free particles) stays "
+                   "below tol times the cloth's size per simulated second (a substep of h: tol L h / 1 s); the cost counts the "
+                   "rejected substeps too. A run over 10 s is timed once. Their methods are named `<integrator> adaptive`; the CSV has `tol`, `substeps` and "
                    "`rejected_substeps` (over the run), `dt_min`, `dt_max` and `error_estimate` (the largest accepted local estimate, "
                    "over the size).")
     more = sorted({n for s in plan.sets for n in s.ranks if n > 1})
