@@ -161,6 +161,7 @@ typedef struct {
   PetscInt           substeps, rejected_substeps;    /* -hc_adapt_tol: accepted and rejected */
   PetscInt           integrator_fallbacks;           /* steps the integrator took again by a safer method (bdf2: backward Euler) */
   PetscReal          dt_min, dt_max, error_estimate; /* of the accepted substeps: their sizes, the largest estimated error */
+  PetscReal          energies[2];                    /* kinetic and potential of the end state */
   KSPConvergedReason ksp_reason;
 } ClothStepReport;
 

@@ -80,12 +80,12 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.dt_min               = report.dt_min;
     cloth->stats.dt_max               = report.dt_max;
     cloth->stats.error_estimate       = report.error_estimate;
+    cloth->stats.kinetic_energy       = report.energies[0];
+    cloth->stats.potential_energy     = report.energies[1];
     PetscCall(ImplicitRowsPerRank(cloth));
   }
   cloth->step++;
-  cloth->time = cloth->step * cloth->dt;
-  PetscCall(ClothGhostUpdate(cloth, cloth->X));
-  PetscCall(ClothComputeEnergies(cloth, &cloth->stats.kinetic_energy, &cloth->stats.potential_energy));
+  cloth->time                = cloth->step * cloth->dt;
   cloth->stats.external_work = cloth->blowup->work_total;
   PetscCall(PetscLogEventEnd(CLOTH_Step, cloth, 0, 0, 0));
   PetscCall(PetscTime(&t1));

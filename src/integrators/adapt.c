@@ -149,8 +149,10 @@ PetscErrorCode ClothAdaptSetUp(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-/* One substep from t to t_end = t + h: the integrator's step, the colliders' projection, and the
-   work done on the cloth in it */
+/* One substep from t to t_end = t + h: the integrator's step, the colliders' projection, the end
+   state's energies and the work done on the cloth in it. The energies come before the work: their
+   reading of X's ghosts changes its state, and the work keeps the end's power for the state it
+   recorded (work.c) */
 static PetscErrorCode Substep(Cloth cloth, PetscReal t, PetscReal h, PetscReal t_end, ClothStepReport *report)
 {
   PetscFunctionBegin;
@@ -161,6 +163,7 @@ static PetscErrorCode Substep(Cloth cloth, PetscReal t, PetscReal h, PetscReal t
   PetscCall(ClothEffectsConstrain(cloth, ClothContactHeld(cloth)));
   cloth->time = t_end;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
+  PetscCall(ClothComputeEnergies(cloth, &report->energies[0], &report->energies[1]));
   PetscCall(ClothWorkEnd(cloth));
   PetscFunctionReturn(0);
 }
@@ -254,15 +257,14 @@ PetscErrorCode ClothAdaptStep(Cloth cloth, ClothStepReport *report)
     const PetscBool last = (PetscBool)(parts <= 1);
     const PetscReal work = cloth->blowup->work_total;
     ClothStepReport sub;
-    PetscReal       kinetic, potential, enorm = PETSC_INFINITY, next;
+    PetscReal       enorm  = PETSC_INFINITY, next;
     PetscBool       accept = PETSC_FALSE, estimated = PETSC_FALSE;
 
     PetscCall(PetscMemzero(&sub, sizeof(sub)));
     PetscCall(VecCopy(cloth->X, adapt->X0));
     PetscCall(VecCopy(cloth->V, adapt->V0));
     PetscCall(Substep(cloth, t, h, last ? end : t + h, &sub));
-    PetscCall(ClothComputeEnergies(cloth, &kinetic, &potential));
-    if (sub.ksp_reason >= 0 && ClothBlowupWithin(cloth, kinetic, potential)) {
+    if (sub.ksp_reason >= 0 && ClothBlowupWithin(cloth, sub.energies[0], sub.energies[1])) {
       PetscInt order;
 
       PetscCall(cloth->ops->estimate(cloth, adapt->V0, &adapt->past, adapt->Ex, adapt->Ev, &order));
