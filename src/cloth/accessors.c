@@ -2,6 +2,7 @@
 #include "cloth.h"
 #include "system/system.h"
 #include "model/model.h"
+#include "parallel/parallel.h"
 
 PetscErrorCode ClothSetTimeStep(Cloth cloth, PetscReal dt)
 {
@@ -112,21 +113,12 @@ PetscErrorCode ClothRestoreVelocities(Cloth cloth, Vec *V)
   PetscFunctionReturn(0);
 }
 
-static PetscErrorCode Natural(Cloth cloth, Vec v, Vec *nat)
-{
-  PetscFunctionBegin;
-  PetscCall(VecDuplicate(cloth->layout.natural, nat));
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, v, *nat, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, v, *nat, INSERT_VALUES, SCATTER_FORWARD));
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode ClothGetNaturalPositions(Cloth cloth, Vec *X)
 {
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the state does not exist before");
-  PetscCall(Natural(cloth, cloth->X, X));
+  PetscCall(ClothToNatural(cloth, cloth->X, X));
   PetscFunctionReturn(0);
 }
 
@@ -135,7 +127,7 @@ PetscErrorCode ClothGetNaturalVelocities(Cloth cloth, Vec *V)
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   PetscCheck(cloth->setupcalled, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the state does not exist before");
-  PetscCall(Natural(cloth, cloth->V, V));
+  PetscCall(ClothToNatural(cloth, cloth->V, V));
   PetscFunctionReturn(0);
 }
 

@@ -123,24 +123,6 @@ typedef struct {
   PetscInt  npast;
 } Carried;
 
-static PetscErrorCode ToNatural(Cloth cloth, Vec v, Vec *natural)
-{
-  PetscFunctionBegin;
-  PetscCall(VecDuplicate(cloth->layout.natural, natural));
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, v, *natural, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, v, *natural, INSERT_VALUES, SCATTER_FORWARD));
-  PetscFunctionReturn(0);
-}
-
-static PetscErrorCode FromNatural(Cloth cloth, Vec *natural, Vec v)
-{
-  PetscFunctionBegin;
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, *natural, v, INSERT_VALUES, SCATTER_REVERSE));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, *natural, v, INSERT_VALUES, SCATTER_REVERSE));
-  PetscCall(VecDestroy(natural));
-  PetscFunctionReturn(0);
-}
-
 /* while the old partition's scatter exists */
 static PetscErrorCode CarryOut(Cloth cloth, Carried *c)
 {
@@ -153,10 +135,10 @@ static PetscErrorCode CarryOut(Cloth cloth, Carried *c)
     PetscCall(cloth->ops->history(cloth, &prev[0], &prev[1], &hprev));
     c->hprev = *hprev;
     if (c->hprev > 0)
-      for (PetscInt k = 0; k < 2; k++) PetscCall(ToNatural(cloth, prev[k], &c->history[k]));
+      for (PetscInt k = 0; k < 2; k++) PetscCall(ClothToNatural(cloth, prev[k], &c->history[k]));
   }
   c->npast = cloth->adapt->past.n;
-  for (PetscInt k = 0; k < c->npast; k++) PetscCall(ToNatural(cloth, cloth->adapt->past.v[k], &c->past[k]));
+  for (PetscInt k = 0; k < c->npast; k++) PetscCall(ClothToNatural(cloth, cloth->adapt->past.v[k], &c->past[k]));
   PetscFunctionReturn(0);
 }
 
@@ -169,12 +151,16 @@ static PetscErrorCode CarryIn(Cloth cloth, Carried *c)
     PetscReal *hprev;
 
     PetscCall(cloth->ops->history(cloth, &prev[0], &prev[1], &hprev));
-    for (PetscInt k = 0; k < 2; k++) PetscCall(FromNatural(cloth, &c->history[k], prev[k]));
+    for (PetscInt k = 0; k < 2; k++) {
+      PetscCall(ClothFromNatural(cloth, c->history[k], prev[k]));
+      PetscCall(VecDestroy(&c->history[k]));
+    }
     *hprev = c->hprev;
   }
   for (PetscInt k = 0; k < c->npast; k++) {
     PetscCall(VecDuplicate(cloth->V, &cloth->adapt->past.v[k]));
-    PetscCall(FromNatural(cloth, &c->past[k], cloth->adapt->past.v[k]));
+    PetscCall(ClothFromNatural(cloth, c->past[k], cloth->adapt->past.v[k]));
+    PetscCall(VecDestroy(&c->past[k]));
   }
   cloth->adapt->past.n = c->npast;
   PetscFunctionReturn(0);
@@ -206,12 +192,8 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   PetscCall(ToBlocks(cloth, flag, block));
   PetscCall(PetscFree(flag));
   /* the state in input order, while the old partition's scatter still exists */
-  PetscCall(VecDuplicate(cloth->layout.natural, &X));
-  PetscCall(VecDuplicate(cloth->layout.natural, &V));
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, cloth->X, X, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, cloth->X, X, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, cloth->V, V, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, cloth->V, V, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(ClothToNatural(cloth, cloth->X, &X));
+  PetscCall(ClothToNatural(cloth, cloth->V, &V));
   PetscCall(CarryOut(cloth, &carried));
   /* everything made for the old partition */
   if (cloth->ops->destroy) PetscCall(cloth->ops->destroy(cloth));
@@ -225,10 +207,8 @@ PetscErrorCode ClothRebalance(Cloth cloth, PetscReal *seconds)
   /* the new one, and the state back */
   PetscCall(ClothDistribute(cloth, block));
   PetscCall(PetscFree(block));
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, X, cloth->X, INSERT_VALUES, SCATTER_REVERSE));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, X, cloth->X, INSERT_VALUES, SCATTER_REVERSE));
-  PetscCall(VecScatterBegin(cloth->layout.to_natural, V, cloth->V, INSERT_VALUES, SCATTER_REVERSE));
-  PetscCall(VecScatterEnd(cloth->layout.to_natural, V, cloth->V, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(ClothFromNatural(cloth, X, cloth->X));
+  PetscCall(ClothFromNatural(cloth, V, cloth->V));
   PetscCall(VecDestroy(&X));
   PetscCall(VecDestroy(&V));
   PetscCall(ClothGhostUpdate(cloth, cloth->X));

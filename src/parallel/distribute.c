@@ -314,3 +314,22 @@ PetscErrorCode ClothDistributeReset(Cloth cloth)
   cloth->nlocal = cloth->nghost = cloth->springs.n = cloth->layout.nlfaces = 0;
   PetscFunctionReturn(0);
 }
+
+/* A copy of the owned-order vector v in input order (*natural made here) */
+PetscErrorCode ClothToNatural(Cloth cloth, Vec v, Vec *natural)
+{
+  PetscFunctionBegin;
+  PetscCall(VecDuplicate(cloth->layout.natural, natural));
+  PetscCall(VecScatterBegin(cloth->layout.to_natural, v, *natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(cloth->layout.to_natural, v, *natural, INSERT_VALUES, SCATTER_FORWARD));
+  PetscFunctionReturn(0);
+}
+
+/* The input-order vector natural back into v in the current owners' order */
+PetscErrorCode ClothFromNatural(Cloth cloth, Vec natural, Vec v)
+{
+  PetscFunctionBegin;
+  PetscCall(VecScatterBegin(cloth->layout.to_natural, natural, v, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecScatterEnd(cloth->layout.to_natural, natural, v, INSERT_VALUES, SCATTER_REVERSE));
+  PetscFunctionReturn(0);
+}

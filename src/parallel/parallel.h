@@ -11,6 +11,8 @@ PETSC_INTERN PetscErrorCode ClothFetch(MPI_Comm, PetscInt, PetscInt, size_t, con
 PETSC_INTERN PetscErrorCode ClothDistribute(Cloth, const PetscInt[]);
 PETSC_INTERN PetscErrorCode ClothDistributeReset(Cloth);
 PETSC_INTERN PetscErrorCode ClothGhostUpdate(Cloth, Vec);
+PETSC_INTERN PetscErrorCode ClothToNatural(Cloth, Vec, Vec *);
+PETSC_INTERN PetscErrorCode ClothFromNatural(Cloth, Vec, Vec);
 PETSC_INTERN PetscErrorCode ClothExchangeLabels(Cloth, const PetscReal[], PetscReal[]);
 
 #endif
