@@ -23,9 +23,6 @@
 #include "system/system.h"
 #include "parallel/parallel.h"
 
-/* the energy a step may gain, in units of the cloth's energy scale: round-off (as newton.c's) */
-#define ENERGY_ROUNDOFF 1e-10
-
 typedef struct {
   ClothEuler euler;        /* first: ClothStep_EulerAt reads cloth->data as its own */
   Vec        Xprev, Vprev; /* the state before the current one */
@@ -44,20 +41,6 @@ static void Swap(Vec *a, Vec *b)
   *b = t;
 }
 
-/* Whether the step from the energy start[] (at x, v) to the current state gains energy beyond the
-   work done on the cloth in it */
-static PetscErrorCode GainsEnergy(Cloth cloth, const PetscReal start[2], PetscBool *gains)
-{
-  PetscReal k, p, work;
-
-  PetscFunctionBegin;
-  PetscCall(ClothGhostUpdate(cloth, cloth->X));
-  PetscCall(ClothComputeEnergiesAt(cloth, cloth->X, cloth->V, &k, &p));
-  PetscCall(ClothWorkOfStep(cloth, cloth->X, cloth->V, &work, NULL));
-  *gains = (PetscBool) !(k + p <= start[0] + start[1] + work + ENERGY_ROUNDOFF * cloth->blowup->energy_scale);
-  PetscFunctionReturn(0);
-}
-
 static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
 {
   ClothBDF2      *bdf = (ClothBDF2 *)cloth->data;
@@ -71,7 +54,7 @@ static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
   Swap(&bdf->Vold, &bdf->Vprev);
   bdf->hold     = bdf->hprev;
   bdf->by_euler = (PetscBool)(bdf->hold == 0);
-  if (bdf->hold == 0) PetscCall(ClothStep_EulerAt(cloth, NULL, report)); /* no history: backward Euler, the paper's step */
+  if (bdf->by_euler) PetscCall(ClothStep_EulerAt(cloth, NULL, report)); /* no history: backward Euler, the paper's step */
   else {
     const PetscReal omega = h / bdf->hold, a = PetscSqr(1 + omega) / (1 + 2 * omega), b = PetscSqr(omega) / (1 + 2 * omega);
     PetscReal       start[2];
@@ -85,7 +68,8 @@ static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
     cloth->dt = h * (1 + omega) / (1 + 2 * omega);
     PetscCall(ClothStep_EulerAt(cloth, bdf->W, report));
     cloth->dt = h;
-    PetscCall(GainsEnergy(cloth, start, &gains));
+    PetscCall(ClothGhostUpdate(cloth, cloth->X));
+    PetscCall(ClothStepGainsEnergy(cloth, cloth->X, cloth->V, start, &gains, NULL));
     if (gains) {
       ClothStepReport be;
 
@@ -93,9 +77,7 @@ static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
          energy the step is taken again as backward Euler from the start, which does not */
       PetscCall(PetscMemzero(&be, sizeof(be)));
       PetscCall(VecCopy(bdf->Xprev, cloth->X));
-      PetscCall(VecCopy(bdf->Vprev, cloth->V));
-      PetscCall(ClothGhostUpdate(cloth, cloth->X));
-      PetscCall(ClothGhostUpdate(cloth, cloth->V));
+      PetscCall(VecCopy(bdf->Vprev, cloth->V)); /* the step's forces update the ghosts */
       cloth->blowup->end_power_known = PETSC_FALSE;
       PetscCall(ClothStep_EulerAt(cloth, NULL, &be));
       be.ksp_iterations += report->ksp_iterations;

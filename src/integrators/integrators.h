@@ -82,6 +82,7 @@ PETSC_INTERN PetscBool      ClothBlowupWithin(Cloth, PetscReal, PetscReal);
 /* the work done on the cloth from outside its energy (work.c) */
 PETSC_INTERN PetscErrorCode ClothWorkBegin(Cloth);
 PETSC_INTERN PetscErrorCode ClothWorkOfStep(Cloth, Vec, Vec, PetscReal *, PetscReal *);
+PETSC_INTERN PetscErrorCode ClothStepGainsEnergy(Cloth, Vec, Vec, const PetscReal[2], PetscBool *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothWorkEnd(Cloth);
 PETSC_INTERN PetscErrorCode ClothWorkReset(struct _ClothBlowup *);
 

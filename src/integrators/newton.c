@@ -32,8 +32,6 @@
 
 #define NEWTON_HALVINGS    8
 #define NEWTON_ITS_DEFAULT 20
-/* the energy the paper's step may gain, in units of the cloth's energy scale: round-off */
-#define ENERGY_ROUNDOFF 1e-10
 
 struct _ClothNewton {
   PetscInt  max_its; /* -hc_newton_its: linearisations per step, 1 the paper's */
@@ -170,14 +168,13 @@ static PetscErrorCode Reference(Cloth cloth, PetscReal *ref)
    or EndState's) gains no energy beyond the work done on the cloth in it */
 static PetscErrorCode GainsNoEnergy(Cloth cloth, const PetscReal start[2], PetscBool *none)
 {
-  struct _ClothNewton *newton = cloth->newton;
-  struct _ClothBlowup *b      = cloth->blowup;
-  PetscReal            k1, p1, work, end;
+  struct _ClothBlowup *b = cloth->blowup;
+  PetscReal            end;
+  PetscBool            gains;
 
   PetscFunctionBegin;
-  PetscCall(ClothComputeEnergiesAt(cloth, newton->Xs, newton->Vs, &k1, &p1));
-  PetscCall(ClothWorkOfStep(cloth, newton->Xs, newton->Vs, &work, &end));
-  *none              = (PetscBool)(k1 + p1 <= start[0] + start[1] + work + ENERGY_ROUNDOFF * b->energy_scale);
+  PetscCall(ClothStepGainsEnergy(cloth, cloth->newton->Xs, cloth->newton->Vs, start, &gains, &end));
+  *none              = (PetscBool)!gains;
   /* kept, this is the step's end state unless a collider moves it: its power is the next step's start's */
   b->end_power       = end;
   b->end_power_known = *none;

@@ -13,6 +13,9 @@
 #include "effects/effect.h"
 #include "parallel/parallel.h"
 
+/* the energy a step may gain, in units of the cloth's energy scale: round-off */
+#define ENERGY_ROUNDOFF 1e-10
+
 static PetscBool PinsMove(Cloth cloth)
 {
   return (PetscBool)(cloth->layout.npinned_global && (cloth->pins.velocity[0] || cloth->pins.velocity[1] || cloth->pins.velocity[2]));
@@ -99,6 +102,21 @@ PetscErrorCode ClothWorkOfStep(Cloth cloth, Vec X, Vec V, PetscReal *work, Petsc
     *work = cloth->dt * PetscMax(cloth->blowup->power, power);
   }
   if (end) *end = power;
+  PetscFunctionReturn(0);
+}
+
+/* Whether a step from the energies start[] (kinetic, potential) to (X, V), whose ghosts are
+   current, gains energy beyond the work done on the cloth in it (round-off of the energy scale
+   allowed: newton.c keeps the paper's step, bdf2.c its own, where it does not); *end: the power at
+   (X, V) */
+PetscErrorCode ClothStepGainsEnergy(Cloth cloth, Vec X, Vec V, const PetscReal start[2], PetscBool *gains, PetscReal *end)
+{
+  PetscReal k, p, work;
+
+  PetscFunctionBegin;
+  PetscCall(ClothComputeEnergiesAt(cloth, X, V, &k, &p));
+  PetscCall(ClothWorkOfStep(cloth, X, V, &work, end));
+  *gains = (PetscBool) !(k + p <= start[0] + start[1] + work + ENERGY_ROUNDOFF * cloth->blowup->energy_scale);
   PetscFunctionReturn(0);
 }
 
