@@ -80,6 +80,7 @@ typedef struct {
 /* Pins, by name or input index, and their common velocity */
 typedef struct {
   char      names[PETSC_MAX_PATH_LEN];
+  PetscBool names_given; /* -hc_pins was given: a mesh of the caller's keeps them (and is told they need the grid) */
   PetscInt *indices, n;
   PetscReal velocity[3]; /* every pin moves at it: a cloth pulled by its pins */
 } ClothPinOptions;
@@ -278,6 +279,8 @@ PETSC_INTERN PetscErrorCode ClothOptionsFList(PetscOptionItems *, const char[], 
 PETSC_INTERN PetscErrorCode ClothOptionsRecordValue(const char[], const char[], ...);
 PETSC_INTERN PetscErrorCode ClothOptionsForgetValues(void);
 PETSC_INTERN PetscErrorCode ClothOptionsValues(char **);
+PETSC_INTERN PetscErrorCode ClothOptionsLoadValues(const char[]);
+PETSC_INTERN PetscErrorCode ClothOptionsPrefixed(Cloth, const char[], char[], size_t);
 PETSC_INTERN void           ClothOptionsForgetOrigins(void);
 PETSC_INTERN void           ClothOptionsRecordOrigin(const char[], const char[], const char[]);
 

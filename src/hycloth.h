@@ -116,4 +116,22 @@ PETSC_EXTERN PetscErrorCode ClothRestoreVelocities(Cloth, Vec *);
 PETSC_EXTERN PetscErrorCode ClothGetNaturalPositions(Cloth, Vec *);
 PETSC_EXTERN PetscErrorCode ClothGetNaturalVelocities(Cloth, Vec *);
 
+/* ---- options prefix, the caller's forces (issue 17) ---- */
+
+/* The options prefix, as PETSc objects have one: before ClothSetFromOptions, so that two cloths in
+   one process read different options. Every option the cloth reads takes it: -PREFIXhc_nx, the
+   KSP's -PREFIXksp_type, the stiff KSP's -PREFIXhc_stiff_, the fallback's -PREFIXhc_fallback_,
+   the matrix's -PREFIXmat_type, the partitioner's -PREFIXhc_mat_partitioning_ (docs/options.md) */
+PETSC_EXTERN PetscErrorCode ClothSetOptionsPrefix(Cloth, const char[]);
+PETSC_EXTERN PetscErrorCode ClothAppendOptionsPrefix(Cloth, const char[]);
+PETSC_EXTERN PetscErrorCode ClothGetOptionsPrefix(Cloth, const char *[]);
+
+/* A force of the caller's, added to F (owned particles, block size 3, partition order) at time t,
+   positions X and velocities V (copies); see ClothAddForce in src/cloth/accessors.c */
+typedef PetscErrorCode (*ClothForceFunction)(Cloth, PetscReal, Vec, Vec, Vec, void *);
+PETSC_EXTERN PetscErrorCode ClothAddForce(Cloth, ClothForceFunction, void *, PetscErrorCode (*)(void **));
+PETSC_EXTERN PetscErrorCode ClothGetTimeStep(Cloth, PetscReal *);
+/* Masses of the owned particles in partition order, one per particle, in a new Vec the caller destroys */
+PETSC_EXTERN PetscErrorCode ClothGetMasses(Cloth, Vec *);
+
 #endif

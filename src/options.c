@@ -28,6 +28,9 @@ static int norigins;
    PetscOptionsEnd and leak what Begin allocated, so it is raised by ClothOptionsCheck after End */
 static char      pending[1024];
 static PetscBool has_pending;
+/* the options prefix of the block being read (Given): a noted error names it, for a cloth with a
+   prefix (ClothSetOptionsPrefix) is given -PREFIXhc_nx, not the -hc_nx the messages name */
+static char      reading_prefix[256];
 
 /* Inside PetscOptionsBegin/End: note the message if !ok (the first one only) */
 PetscErrorCode ClothOptionsRequire(PetscBool ok, const char format[], ...)
@@ -40,6 +43,7 @@ PetscErrorCode ClothOptionsRequire(PetscBool ok, const char format[], ...)
   va_start(Argp, format);
   PetscCall(PetscVSNPrintf(pending, sizeof(pending), format, &len, Argp));
   va_end(Argp);
+  if (reading_prefix[0]) PetscCall(PetscSNPrintf(pending + strlen(pending), sizeof(pending) - strlen(pending), " (options prefix %s)", reading_prefix));
   has_pending = PETSC_TRUE;
   PetscFunctionReturn(0);
 }
@@ -166,6 +170,46 @@ PetscErrorCode ClothOptionsValues(char **text)
   PetscFunctionReturn(0);
 }
 
+/* The table of values back to `text` ("key value" lines, as ClothOptionsValues wrote them): each
+   cloth keeps the values its own ClothSetFromOptions read, and its set-up goes on from them, so two
+   cloths alive at once (each reading into this one table) record their own */
+PetscErrorCode ClothOptionsLoadValues(const char text[])
+{
+  const char *line = text;
+
+  PetscFunctionBegin;
+  PetscCall(ClothOptionsForgetValues());
+  while (line && *line) {
+    const char *space = strchr(line, ' '), *end = strchr(line, '\n');
+    char       *copy;
+
+    if (!end) end = line + strlen(line);
+    if (space && space < end) {
+      const size_t n = (size_t)(end - line);
+
+      PetscCall(PetscMalloc1(n + 1, &copy));
+      PetscCall(PetscArraycpy(copy, line, n));
+      copy[n]            = 0;
+      copy[space - line] = 0; /* key, then value */
+      PetscCall(RecordValue(copy, copy + (space - line) + 1));
+      PetscCall(PetscFree(copy));
+    }
+    line = *end ? end + 1 : end;
+  }
+  PetscFunctionReturn(0);
+}
+
+/* "-" + the cloth's options prefix + name without its dash: the option as the database holds it
+   for this cloth (name itself without a prefix) */
+PetscErrorCode ClothOptionsPrefixed(Cloth cloth, const char name[], char full[], size_t len)
+{
+  const char *prefix = ((PetscObject)cloth)->prefix;
+
+  PetscFunctionBegin;
+  PetscCall(PetscSNPrintf(full, len, "-%s%s", prefix ? prefix : "", name[0] == '-' ? name + 1 : name));
+  PetscFunctionReturn(0);
+}
+
 /* Plain C, callable before PetscInitialize: forget the origins of the previous scene files */
 void ClothOptionsForgetOrigins(void)
 {
@@ -202,6 +246,7 @@ static PetscErrorCode Given(PetscOptionItems *PetscOptionsObject, const char opt
 {
   PetscFunctionBegin;
   *raw = NULL;
+  PetscCall(PetscStrncpy(reading_prefix, PetscOptionsObject->prefix ? PetscOptionsObject->prefix : "", sizeof(reading_prefix)));
   PetscCall(PetscOptionsFindPair(PetscOptionsObject->options, PetscOptionsObject->prefix, opt, raw, given));
   PetscFunctionReturn(0);
 }

@@ -3,6 +3,8 @@
 #include "system/system.h"
 #include "model/model.h"
 #include "parallel/parallel.h"
+#include "effects/effect.h"
+#include "integrators/integrators.h"
 
 PetscErrorCode ClothSetTimeStep(Cloth cloth, PetscReal dt)
 {
@@ -46,6 +48,55 @@ PetscErrorCode ClothGetStats(Cloth cloth, ClothStats *stats)
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   *stats = cloth->stats;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothGetTimeStep(Cloth cloth, PetscReal *dt)
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscValidRealPointer(dt, 2);
+  *dt = cloth->dt;
+  PetscFunctionReturn(0);
+}
+
+/* The masses of the owned particles in partition order (the order of ClothGetPositions, one value
+   per particle), in a new Vec the caller destroys */
+PetscErrorCode ClothGetMasses(Cloth cloth, Vec *M)
+{
+  PetscScalar *m;
+
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscValidPointer(M, 2);
+  /* a force of the caller's is first called inside ClothSetUp, once the particles are shared out */
+  PetscCheck(cloth->mass, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_WRONGSTATE, "Call ClothSetUp first: the particles are not shared out before");
+  PetscCall(VecCreateMPI(PetscObjectComm((PetscObject)cloth), cloth->nlocal, PETSC_DETERMINE, M));
+  PetscCall(VecGetArrayWrite(*M, &m));
+  for (PetscInt l = 0; l < cloth->nlocal; l++) m[l] = cloth->mass[l];
+  PetscCall(VecRestoreArrayWrite(*M, &m));
+  PetscFunctionReturn(0);
+}
+
+/*@C
+  ClothAddForce - adds a force of the caller's to every force evaluation of every integrator (each
+  stage of rk4, the right-hand side of the implicit ones, the Newton iterations' residual, the
+  energy check's power): force(cloth, t, X, V, F, ctx) adds to F. X and V are copies of the owned
+  particles' positions and velocities and F starts at zero (block size 3, partition order, as
+  ClothGetPositions), so a change to X or V changes nothing. It has no Jacobian: in an implicit
+  system it is explicit, on the right-hand side only, like the wind. It has no potential either,
+  so its work counts in the run's external_work, as the wind's does, and the total-energy check
+  allows for it. Collective: force is called on every rank at once (an error on one rank fails
+  the evaluation on all). destroy(&ctx), if given, is called when the cloth is destroyed. Stays
+  across ClothSetFromOptions; logged as ClothUserForce.
+@*/
+PetscErrorCode ClothAddForce(Cloth cloth, ClothForceFunction force, void *ctx, PetscErrorCode (*destroy)(void **))
+{
+  PetscFunctionBegin;
+  PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
+  PetscCheck(force, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_NULL, "ClothAddForce: the force function is NULL");
+  PetscCall(ClothEffectsAddUserForce(cloth, force, ctx, destroy));
+  cloth->blowup->power_known = PETSC_FALSE; /* the power at the next step's start includes it */
   PetscFunctionReturn(0);
 }
 
@@ -153,6 +204,8 @@ PetscErrorCode ClothSetParticles(Cloth cloth, PetscInt np, const PetscReal X[], 
     mesh->pinned[p] = PETSC_FALSE;
   }
   cloth->shape.user_mesh = PETSC_TRUE;
+  /* the default pins are the grid's corners: a given mesh pins by ClothSetPinned (-hc_pins given stays, and is refused at set-up) */
+  if (!cloth->pins.names_given) PetscCall(PetscStrncpy(cloth->pins.names, "none", sizeof(cloth->pins.names)));
   PetscFunctionReturn(0);
 }
 
@@ -171,6 +224,8 @@ PetscErrorCode ClothSetSprings(Cloth cloth, PetscInt ns, const PetscInt ends[], 
     PetscCheck(a >= 0 && a < mesh->np && b >= 0 && b < mesh->np && a != b, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE,
                "Spring %" PetscInt_FMT " joins particles %" PetscInt_FMT " and %" PetscInt_FMT ": need two different particles in 0..%" PetscInt_FMT, s, a, b,
                mesh->np - 1);
+    PetscCheck(family[s] >= CLOTH_STRUCTURAL && family[s] <= CLOTH_BENDING, PetscObjectComm((PetscObject)cloth), PETSC_ERR_ARG_OUTOFRANGE,
+               "Spring %" PetscInt_FMT " has family %d: need 0 (structural), 1 (shear) or 2 (bending)", s, (int)family[s]);
     mesh->ends[2 * s]     = a;
     mesh->ends[2 * s + 1] = b;
     mesh->family[s]       = family[s];

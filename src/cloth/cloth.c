@@ -183,8 +183,10 @@ static PetscErrorCode PinsSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_pins",
                                "Pinned particles by name: top_left, top_right, bottom_left, bottom_right, top, bottom, left, right, none", cloth->pins.names,
                                sizeof(cloth->pins.names), &set));
-  /* the names are the grid's corners and edges: a mesh file pins by -hc_pin_indices only */
-  if (cloth->shape.mesh_file[0] && !set) PetscCall(PetscStrncpy(cloth->pins.names, "none", sizeof(cloth->pins.names)));
+  cloth->pins.names_given = (PetscBool)(cloth->pins.names_given || set);
+  /* the names are the grid's corners and edges: a mesh file or the caller's mesh pins by -hc_pin_indices only */
+  if ((cloth->shape.mesh_file[0] || cloth->shape.user_mesh) && !cloth->pins.names_given)
+    PetscCall(PetscStrncpy(cloth->pins.names, "none", sizeof(cloth->pins.names)));
   PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_pin_velocity",
                              "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "vx,vy,vz", cloth->pins.velocity, NULL));
   PetscCall(ClothOptionsIntArray(PetscOptionsObject, "-hc_pin_indices", "Pinned particles by input index", pins, &npin, &set));
@@ -308,8 +310,10 @@ PetscErrorCode ClothSetFromOptions(Cloth cloth)
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(comm));
 
-  PetscCall(ClothEffectsDestroy(cloth));
-  PetscCall(ClothEffectsCreate(cloth));
+  PetscCall(ClothEffectsCreate(cloth)); /* the scene's effects afresh; the user forces stay */
+  /* the values read, this cloth's own: another cloth may read its options before this one is set up */
+  PetscCall(PetscFree(cloth->run.settings));
+  PetscCall(ClothOptionsValues(&cloth->run.settings));
   PetscFunctionReturn(0);
 }
 
@@ -332,6 +336,7 @@ PetscErrorCode ClothSetUp(Cloth cloth)
   PetscFunctionBegin;
   PetscValidHeaderSpecific(cloth, CLOTH_CLASSID, 1);
   if (cloth->setupcalled) PetscFunctionReturn(0);
+  PetscCall(ClothOptionsLoadValues(cloth->run.settings ? cloth->run.settings : "")); /* what its ClothSetFromOptions read */
   PetscCall(PetscLogEventBegin(CLOTH_SetUp, cloth, 0, 0, 0));
   if (cloth->shape.mesh_file[0]) PetscCall(ClothMeshCreateOBJ(cloth, cloth->shape.mesh_file, &cloth->mesh));
   else if (!cloth->shape.user_mesh) PetscCall(ClothMeshCreateGrid(cloth, &cloth->mesh));

@@ -97,20 +97,23 @@ PetscErrorCode ClothStep(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
-/* Options given but never read, after the first step (by then every solver has read its own) */
+/* Options given but never read, after the first step (by then every solver has read its own); a
+   cloth with an options prefix answers for the options under it only (the others are other cloths') */
 static PetscErrorCode WarnUnusedOptions(Cloth cloth)
 {
-  PetscInt n;
-  char   **names, **values;
+  const char *prefix = ((PetscObject)cloth)->prefix;
+  PetscInt    n;
+  char      **names, **values;
 
   PetscFunctionBegin;
   PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
   for (PetscInt i = 0; i < n; i++) {
-    PetscBool finalize_only;
+    PetscBool finalize_only, mine = PETSC_TRUE;
 
+    if (prefix && prefix[0]) PetscCall(PetscStrbeginswith(names[i], prefix, &mine));
     /* read only at PetscFinalize */
     PetscCall(PetscStrInList(names[i], "options_left,malloc_dump,malloc_debug,objects_dump,memory_view,log_view,log_view_memory", ',', &finalize_only));
-    if (!finalize_only)
+    if (mine && !finalize_only)
       PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "WARNING: option -%s%s%s was set but never used: misspelled, or not for this scene?\n",
                             names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
   }

@@ -78,7 +78,7 @@ PetscErrorCode ClothEffectCreate_Box(Cloth cloth, ClothEffect e)
   box->hi[0] = 0.8;
   box->hi[1] = 0.8;
   box->hi[2] = -0.2;
-  PetscOptionsBegin(comm, NULL, "Box collider", "Cloth");
+  PetscOptionsBegin(comm, ((PetscObject)cloth)->prefix, "Box collider", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_box_min", "The box's lowest corner x,y,z (m)", "x,y,z", box->lo, NULL));
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_box_max", "The box's highest corner x,y,z (m)", "x,y,z", box->hi, NULL));
   PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "box", &box->contact));

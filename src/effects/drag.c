@@ -34,7 +34,7 @@ PetscErrorCode ClothEffectCreate_Drag(Cloth cloth, ClothEffect e)
   PetscCall(PetscNew(&drag));
   e->ctx  = drag; /* ClothEffectsDestroy frees it, whatever fails below */
   drag->c = 0.5;
-  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Air drag effect", "Cloth");
+  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), ((PetscObject)cloth)->prefix, "Air drag effect", "Cloth");
   PetscCall(ClothOptionsReal(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_drag_coefficient",
                              "Linear air drag per unit mass c (1/s): f = -c m v", CLOTH_NONNEGATIVE, &drag->c, NULL));
   PetscOptionsEnd();

@@ -19,6 +19,7 @@ typedef struct {
 
 struct _ClothEffect {
   char          name[64];
+  PetscBool     user; /* a force of the caller's (ClothAddForce, user.c), kept when the scene's effects are made again */
   PetscLogEvent event;
   void         *ctx;
   /* add the effect's force on each owned particle; x, v are local forms (owned, then ghosts) */
@@ -45,6 +46,9 @@ PETSC_INTERN PetscErrorCode ClothEffectCreate_Wind(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Plane(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Sphere(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Box(Cloth, ClothEffect);
+
+/* the caller's forces (user.c) */
+PETSC_INTERN PetscErrorCode ClothEffectsAddUserForce(Cloth, ClothForceFunction, void *, PetscErrorCode (*)(void **));
 
 /* the list (effects.c) */
 PETSC_INTERN PetscErrorCode ClothEffectsCreate(Cloth);

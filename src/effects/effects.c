@@ -64,22 +64,42 @@ static PetscErrorCode AddEffect(Cloth cloth, const char name[], const char list[
   PetscFunctionReturn(0);
 }
 
+static PetscErrorCode DestroyEffect(ClothEffect *e)
+{
+  PetscFunctionBegin;
+  if ((*e)->destroy) PetscCall((*e)->destroy(*e));
+  else PetscCall(PetscFree((*e)->ctx)); /* a plain struct of parameters */
+  PetscCall(PetscFree(*e));
+  PetscFunctionReturn(0);
+}
+
+/* The scene's effects, made afresh from -hc_effects; the caller's forces (user.c) stay, after them */
 PetscErrorCode ClothEffectsCreate(Cloth cloth)
 {
   char          *names[16];
   PetscInt       n = 16;
   PetscBool      set;
-  ClothEffect   *tail      = &cloth->effects;
+  ClothEffect   *tail = &cloth->effects, kept = NULL, *kept_tail = &kept;
   char           list[256] = "";
   PetscErrorCode ierr      = 0;
 
   PetscFunctionBegin;
+  while (cloth->effects) { /* the user forces aside, in their order */
+    ClothEffect e = cloth->effects;
+
+    cloth->effects = e->next;
+    e->next        = NULL;
+    if (e->user) {
+      *kept_tail = e;
+      kept_tail  = &e->next;
+    } else PetscCall(DestroyEffect(&e));
+  }
   for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(registry); k++) {
     PetscCall(PetscStrlcat(list, k ? ", " : "", sizeof(list)));
     PetscCall(PetscStrlcat(list, registry[k].name, sizeof(list)));
   }
   names[0] = NULL;
-  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Effects", "Cloth");
+  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), ((PetscObject)cloth)->prefix, "Effects", "Cloth");
   PetscCall(ClothOptionsStringArray(PetscOptionsObject, "-hc_effects", "Effects the scene calls for, comma separated, or none", names, &n, &set));
   PetscOptionsEnd();
   if (!set) {
@@ -93,13 +113,16 @@ PetscErrorCode ClothEffectsCreate(Cloth cloth)
     if (!ierr) ierr = AddEffect(cloth, names[i], list, &tail);
     PetscCall(PetscFree(names[i]));
   }
+  while (*tail) tail = &(*tail)->next; /* (a rejected effect is on the list) */
+  *tail = kept;
   PetscCall(ierr);
   PetscFunctionReturn(0);
 }
 
 /* only (NULL: every effect on every particle): only the effects with a Jacobian, and only on the
-   owned particles it marks (the implicit ones: what the implicit rows hold) */
-PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, const PetscBool *only)
+   owned particles it marks (the implicit ones: what the implicit rows hold); users: with the
+   caller's forces (collective calls) */
+static PetscErrorCode AddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, const PetscBool *only, PetscBool users)
 {
   const PetscInt nl = cloth->nlocal;
   PetscReal     *fe = NULL;
@@ -108,6 +131,7 @@ PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const Pets
   for (ClothEffect e = cloth->effects; e; e = e->next) {
     if (!e->addforces) continue; /* a collider only constrains */
     if (only && !e->addjacobian) continue;
+    if (e->user && !users) continue;
     PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
     if (only) {
       if (!fe) PetscCall(PetscMalloc1(3 * nl, &fe));
@@ -120,6 +144,13 @@ PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const Pets
     PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
   }
   PetscCall(PetscFree(fe));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectsAddForces(Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f, const PetscBool *only)
+{
+  PetscFunctionBegin;
+  PetscCall(AddForces(cloth, x, v, f, only, PETSC_TRUE));
   PetscFunctionReturn(0);
 }
 
@@ -247,9 +278,9 @@ PetscErrorCode ClothEffectsTestJacobian(Cloth cloth)
       PetscCall(PetscArrayzero(fp, 3 * nt));
       PetscCall(PetscArrayzero(fm, 3 * nt));
       v[3 * l + j] = save + eps;
-      PetscCall(ClothEffectsAddForces(cloth, x, v, fp, PETSC_FALSE));
+      PetscCall(AddForces(cloth, x, v, fp, NULL, PETSC_FALSE)); /* particle by particle: no collective user force, and it has no Jacobian */
       v[3 * l + j] = save - eps;
-      PetscCall(ClothEffectsAddForces(cloth, x, v, fm, PETSC_FALSE));
+      PetscCall(AddForces(cloth, x, v, fm, NULL, PETSC_FALSE));
       v[3 * l + j] = save;
       for (PetscInt i = 0; i < 3; i++) {
         const PetscReal fd = (fp[3 * l + i] - fm[3 * l + i]) / (2 * eps);
@@ -386,9 +417,7 @@ PetscErrorCode ClothEffectsDestroy(Cloth cloth)
     ClothEffect e = cloth->effects;
 
     cloth->effects = e->next;
-    if (e->destroy) PetscCall(e->destroy(e));
-    else PetscCall(PetscFree(e->ctx)); /* a plain struct of parameters */
-    PetscCall(PetscFree(e));
+    PetscCall(DestroyEffect(&e));
   }
   PetscFunctionReturn(0);
 }

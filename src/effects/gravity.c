@@ -32,7 +32,7 @@ PetscErrorCode ClothEffectCreate_Gravity(Cloth cloth, ClothEffect e)
   PetscCall(PetscNew(&grav));
   e->ctx     = grav; /* ClothEffectsDestroy frees it, whatever fails below */
   grav->g[2] = -9.81;
-  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), NULL, "Gravity effect", "Cloth");
+  PetscOptionsBegin(PetscObjectComm((PetscObject)cloth), ((PetscObject)cloth)->prefix, "Gravity effect", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_gravity", "Gravitational acceleration gx,gy,gz (m/s^2)", "gx,gy,gz",
                              grav->g, NULL));
   PetscOptionsEnd();

@@ -43,7 +43,7 @@ PetscErrorCode ClothEffectCreate_Plane(Cloth cloth, ClothEffect e)
   e->ctx          = plane; /* ClothEffectsDestroy frees it, whatever fails below */
   plane->point[2] = -1.5;
   plane->n[2]     = 1;
-  PetscOptionsBegin(comm, NULL, "Plane collider", "Cloth");
+  PetscOptionsBegin(comm, ((PetscObject)cloth)->prefix, "Plane collider", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_point", "A point of the plane x,y,z (m)", "x,y,z", plane->point, NULL));
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_plane_normal", "The plane's normal nx,ny,nz, towards the side particles stay on", "nx,ny,nz",
                              plane->n, NULL));

@@ -45,7 +45,7 @@ PetscErrorCode ClothEffectCreate_Sphere(Cloth cloth, ClothEffect e)
   sphere->center[1] = 0.0;
   sphere->center[2] = -0.8;
   sphere->radius    = 0.25;
-  PetscOptionsBegin(comm, NULL, "Sphere collider", "Cloth");
+  PetscOptionsBegin(comm, ((PetscObject)cloth)->prefix, "Sphere collider", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_sphere_center", "Centre of the sphere x,y,z (m)", "x,y,z", sphere->center, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_sphere_radius", "Radius of the sphere (m)", CLOTH_POSITIVE, &sphere->radius, NULL));
   PetscCall(ClothColliderOptions(PetscOptionsObject, cloth, "sphere", &sphere->contact));

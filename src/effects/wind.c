@@ -101,7 +101,7 @@ PetscErrorCode ClothEffectCreate_Wind(Cloth cloth, ClothEffect e)
   wind->w0[0] = 0;
   wind->w0[1] = 5;
   wind->c     = 0.5;
-  PetscOptionsBegin(comm, NULL, "Wind effect", "Cloth");
+  PetscOptionsBegin(comm, ((PetscObject)cloth)->prefix, "Wind effect", "Cloth");
   PetscCall(ClothOptionsVec3(PetscOptionsObject, comm, "-hc_wind_velocity", "Mean wind velocity wx,wy,wz (m/s)", "wx,wy,wz", wind->w0, NULL));
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_wind_coefficient", "Aerodynamic coefficient c (kg/(m^2 s)): F = c A (n.u) n per triangle",
                              CLOTH_NONNEGATIVE, &wind->c, NULL));

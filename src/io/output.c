@@ -15,6 +15,7 @@
 #include "integrators/integrators.h"
 #include "parallel/parallel.h"
 #include <unistd.h>
+#include <ctype.h>
 
 #define OUTPUT_FORMAT "hycloth 1"
 
@@ -190,6 +191,36 @@ static PetscErrorCode RecordResumed(Cloth cloth)
   PetscCall(PetscSNPrintf(all + at, len - at, "step %" PetscInt_FMT ": %s\n", cloth->run.restart_step,
                           cloth->run.resumed[0] ? cloth->run.resumed : "no option changed"));
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "resumed", all));
+  PetscCall(PetscFree(all));
+  PetscFunctionReturn(0);
+}
+
+/* The root attribute options: the database as PETSc lists it ("-name value -flag ..."); for a
+   cloth with an options prefix only the options under it, named without it, so that the file reads
+   as the executable's would (the other entries are other cloths' or the process's) */
+static PetscErrorCode OptionsOfCloth(Cloth cloth, char **mine)
+{
+  const char *prefix = ((PetscObject)cloth)->prefix;
+  char       *all, *token, *save = NULL;
+  size_t      len, at = 0;
+  PetscBool   keep = PETSC_FALSE;
+
+  PetscFunctionBegin;
+  PetscCall(PetscOptionsGetAll(NULL, &all));
+  if (!prefix || !prefix[0]) {
+    *mine = all;
+    PetscFunctionReturn(0);
+  }
+  PetscCall(PetscStrlen(all, &len));
+  PetscCall(PetscCalloc1(len + 1, mine));
+  len = strlen(prefix);
+  for (token = strtok_r(all, " ", &save); token; token = strtok_r(NULL, " ", &save)) {
+    /* a name is a dash and a letter; anything else (0,0,-9.81 or -1.5) is the value of the name before it */
+    if (token[0] == '-' && (isalpha((unsigned char)token[1]) || token[1] == '_')) {
+      keep = (PetscBool)!strncmp(token + 1, prefix, len);
+      if (keep) at += (size_t)sprintf(*mine + at, "%s-%s", at ? " " : "", token + 1 + len);
+    } else if (keep) at += (size_t)sprintf(*mine + at, " %s", token);
+  }
   PetscCall(PetscFree(all));
   PetscFunctionReturn(0);
 }
@@ -416,7 +447,7 @@ PetscErrorCode ClothOutputOpen(Cloth cloth)
   PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "output_every", H5T_NATIVE_PETSCINT, &cloth->run.output_every));
   value = size;
   PetscCall(ClothH5WriteAttribute(cloth, cloth->out->h5, cloth->out->file, "ranks", H5T_NATIVE_INT, &value));
-  PetscCall(PetscOptionsGetAll(NULL, &options));
+  PetscCall(OptionsOfCloth(cloth, &options));
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "options", options));
   PetscCall(PetscFree(options));
   PetscCall(ClothH5WriteStringAttribute(cloth, cloth->out->h5, cloth->out->file, "settings", cloth->run.settings));

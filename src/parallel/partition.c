@@ -187,7 +187,8 @@ static PetscErrorCode PTScotchParts(Cloth cloth, const PetscInt implicit[], Pets
     for (PetscInt p = 0; p < mesh->np; p++) w[p] = 1 + IMPLICIT_ROW * implicit[p];
     PetscCall(MatPartitioningSetVertexWeights(mp, w));
   }
-  PetscCall(PetscObjectSetOptionsPrefix((PetscObject)mp, "hc_"));
+  PetscCall(PetscObjectSetOptionsPrefix((PetscObject)mp, ((PetscObject)cloth)->prefix)); /* -PREFIXhc_mat_partitioning_ */
+  PetscCall(PetscObjectAppendOptionsPrefix((PetscObject)mp, "hc_"));
   PetscCall(MatPartitioningSetAdjacency(mp, graph));
   PetscCall(MatPartitioningSetType(mp, MATPARTITIONINGPTSCOTCH));
   PetscCall(MatPartitioningSetFromOptions(mp));

@@ -88,12 +88,13 @@ static PetscErrorCode CreateMatrix(Cloth cloth)
   PetscCall(MatSetSizes(cloth->system->A, 3 * n, 3 * n, PETSC_DETERMINE, PETSC_DETERMINE));
   PetscCall(MatSetBlockSize(cloth->system->A, 3));
   PetscCall(MatSetType(cloth->system->A, MATAIJ));
+  PetscCall(MatSetOptionsPrefix(cloth->system->A, ((PetscObject)cloth)->prefix)); /* -mat_type and the rest, the cloth's */
   PetscCall(MatSetFromOptions(cloth->system->A));
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->A, &aij, MATSEQAIJ, MATMPIAIJ, ""));
   if (aij && cloth->system->aij_fill) PetscCall(ClothAIJCreate(cloth)); /* the pattern's arrays at once (aijfill.c) */
   else PetscCall(MatXAIJSetPreallocation(cloth->system->A, 3, dnnz, onnz, dnnzu, onnzu));
   /* inode AIJ MatMult is much slower on these 3x3 blocks (DESIGN.md); -mat_no_inode false restores it */
-  PetscCall(PetscOptionsHasName(NULL, NULL, "-mat_no_inode", &inode_set));
+  PetscCall(PetscOptionsHasName(NULL, ((PetscObject)cloth)->prefix, "-mat_no_inode", &inode_set));
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->A, &aij, MATSEQAIJ, MATMPIAIJ, ""));
   if (aij && !inode_set) PetscCall(MatSetOption(cloth->system->A, MAT_USE_INODES, PETSC_FALSE));
   PetscCall(PetscObjectTypeCompareAny((PetscObject)cloth->system->A, &sbaij, MATSEQSBAIJ, MATMPISBAIJ, ""));

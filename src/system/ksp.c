@@ -110,11 +110,11 @@ static PetscErrorCode ConvergedTolerance(KSP ksp, PetscInt it, PetscReal rnorm, 
    set-up, with what works, for the solver and for the CG fallback (which sweeps SOR too) */
 static PetscErrorCode CheckMatType(Cloth cloth, PC pc)
 {
-  char      type[256] = "";
+  char      type[256] = "", fallback[256];
   PetscBool given, sbaij, sor, fallback_pc;
 
   PetscFunctionBegin;
-  PetscCall(PetscOptionsGetString(NULL, NULL, "-mat_type", type, sizeof(type), &given));
+  PetscCall(PetscOptionsGetString(NULL, ((PetscObject)cloth)->prefix, "-mat_type", type, sizeof(type), &given));
   if (!given) PetscFunctionReturn(0);
   PetscCall(PetscStrendswith(type, "sbaij", &sbaij));
   if (!sbaij) PetscFunctionReturn(0);
@@ -123,7 +123,8 @@ static PetscErrorCode CheckMatType(Cloth cloth, PC pc)
              "-mat_type %s has no SOR sweep with 3x3 blocks in PETSc 3.18, and SOR is this run's preconditioner: give -pc_type jacobi, icc, cholesky or gamg "
              "with it, or keep -mat_type aij (the default) or baij for SOR",
              type);
-  PetscCall(PetscOptionsHasName(NULL, "hc_fallback_", "-pc_type", &fallback_pc));
+  PetscCall(ClothOptionsPrefixed(cloth, "hc_fallback_", fallback, sizeof(fallback)));
+  PetscCall(PetscOptionsHasName(NULL, fallback + 1, "-pc_type", &fallback_pc));
   PetscCheck(!cloth->system->fallback || fallback_pc, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
              "-mat_type %s has no SOR sweep with 3x3 blocks in PETSc 3.18, and the CG fallback of a failed solve sweeps SOR: give -hc_fallback_pc_type "
              "(jacobi, icc, ...) or -hc_ksp_fallback none with it",
@@ -139,6 +140,7 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
   void       *ctx;
 
   PetscFunctionBegin;
+  PetscCall(KSPSetOptionsPrefix(ksp, ((PetscObject)cloth)->prefix)); /* the cloth's -ksp_ and -pc_ flags */
   PetscCall(KSPGetPC(ksp, &pc));
   PetscCall(cloth->ops->configureksp(cloth, ksp));
   PetscCall(KSPSetInitialGuessNonzero(ksp, cloth->system->explicit_guess));
@@ -164,7 +166,8 @@ PetscErrorCode ClothSystemConfigureKSP(Cloth cloth, KSP ksp)
 
     PetscCall(PetscObjectTypeCompare((PetscObject)ksp, KSPCG, &cg));
     PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCSOR, &sor));
-    for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(sweeps) && !chosen; k++) PetscCall(PetscOptionsHasName(NULL, NULL, sweeps[k], &chosen));
+    for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(sweeps) && !chosen; k++)
+      PetscCall(PetscOptionsHasName(NULL, ((PetscObject)ksp)->prefix, sweeps[k], &chosen));
     if (cg && sor && !chosen) PetscCall(PCSORSetSymmetric(pc, SOR_LOCAL_SYMMETRIC_SWEEP));
   }
   PetscCall(CheckMatType(cloth, pc));

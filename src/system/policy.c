@@ -47,8 +47,8 @@ PetscErrorCode ClothSolverSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   PetscBool   set, ksp_given, pc_given;
 
   PetscFunctionBegin;
-  PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_type", &ksp_given));
-  PetscCall(PetscOptionsHasName(NULL, NULL, "-pc_type", &pc_given));
+  PetscCall(PetscOptionsHasName(NULL, ((PetscObject)cloth)->prefix, "-ksp_type", &ksp_given));
+  PetscCall(PetscOptionsHasName(NULL, ((PetscObject)cloth)->prefix, "-pc_type", &pc_given));
   kind = (ksp_given || pc_given) ? CLOTH_SOLVER_KSP : CLOTH_SOLVER_AUTO;
   PetscCall(ClothOptionsEList(PetscOptionsObject, "-hc_solver",
                               "Which KSP solves a step: auto (the step's own KSP where the rule predicts few iterations, the stiff KSP -hc_stiff_ elsewhere), "
@@ -126,15 +126,18 @@ PetscErrorCode ClothSolverWatchKSP(Cloth cloth, KSP ksp, ClothWatch **watch)
    N = 64 and slower at N = 128 (1 rank, steps/s, supernodal against simplicial: N = 32 35 / 85,
    N = 64 2.5 / 3.9, N = 128 0.41 / 0.26); a switch of 300 falls between N = 64 and 128. CHOLMOD's
    options have no API in PETSc 3.18, only the options database; -hc_stiff_mat_cholmod_factor or
-   _supernodal_switch given win. */
-static PetscErrorCode CholmodSimplicialWhileSmall(void)
+   _supernodal_switch given win (after the cloth's options prefix, as the stiff KSP's own). */
+static PetscErrorCode CholmodSimplicialWhileSmall(Cloth cloth)
 {
   PetscBool given, factor;
+  char      stiff[256], option[256];
 
   PetscFunctionBegin;
-  PetscCall(PetscOptionsHasName(NULL, "hc_stiff_", "-mat_cholmod_supernodal_switch", &given));
-  PetscCall(PetscOptionsHasName(NULL, "hc_stiff_", "-mat_cholmod_factor", &factor));
-  if (!given && !factor) PetscCall(PetscOptionsSetValue(NULL, "-hc_stiff_mat_cholmod_supernodal_switch", "300"));
+  PetscCall(ClothOptionsPrefixed(cloth, "hc_stiff_", stiff, sizeof(stiff)));
+  PetscCall(PetscOptionsHasName(NULL, stiff + 1, "-mat_cholmod_supernodal_switch", &given));
+  PetscCall(PetscOptionsHasName(NULL, stiff + 1, "-mat_cholmod_factor", &factor));
+  PetscCall(ClothOptionsPrefixed(cloth, "hc_stiff_mat_cholmod_supernodal_switch", option, sizeof(option)));
+  if (!given && !factor) PetscCall(PetscOptionsSetValue(NULL, option, "300"));
   PetscFunctionReturn(0);
 }
 
@@ -156,7 +159,7 @@ static PetscErrorCode ConfigureStiffKSP(Cloth cloth, KSP ksp, PetscInt rows, Pet
     PetscCall(KSPSetType(ksp, KSPPREONLY));
     PetscCall(PCSetType(pc, PCCHOLESKY));
     PetscCall(PCFactorSetMatSolverType(pc, size == 1 ? MATSOLVERCHOLMOD : MATSOLVERMUMPS));
-    if (size == 1) PetscCall(CholmodSimplicialWhileSmall());
+    if (size == 1) PetscCall(CholmodSimplicialWhileSmall(cloth));
   } else {
     PetscCall(KSPSetType(ksp, KSPCG));
     PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
@@ -183,7 +186,8 @@ PetscErrorCode ClothSolverCreateStiffKSP(Cloth cloth, MPI_Comm comm, PetscInt ro
 {
   PetscFunctionBegin;
   PetscCall(KSPCreate(comm, ksp));
-  PetscCall(KSPSetOptionsPrefix(*ksp, "hc_stiff_"));
+  PetscCall(KSPSetOptionsPrefix(*ksp, ((PetscObject)cloth)->prefix));
+  PetscCall(KSPAppendOptionsPrefix(*ksp, "hc_stiff_"));
   PetscCall(ConfigureStiffKSP(cloth, *ksp, rows, direct));
   PetscFunctionReturn(0);
 }
@@ -316,7 +320,7 @@ static PetscErrorCode ViewLikeTheStepsOwn(Cloth cloth)
 
   PetscFunctionBegin;
   PetscCall(PetscObjectViewFromOptions((PetscObject)s->ksp_stiff, (PetscObject)s->ksp, "-ksp_view"));
-  PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_converged_reason", &reason));
+  PetscCall(PetscOptionsHasName(NULL, ((PetscObject)cloth)->prefix, "-ksp_converged_reason", &reason));
   if (reason) PetscCall(KSPConvergedReasonView(s->ksp_stiff, PETSC_VIEWER_STDOUT_(PetscObjectComm((PetscObject)cloth))));
   PetscFunctionReturn(0);
 }

@@ -54,7 +54,8 @@ static PetscErrorCode SolveFallback(Cloth cloth, ClothSolveReport *report)
   PetscFunctionBegin;
   if (!cloth->system->fallback_ksp) {
     PetscCall(KSPCreate(PetscObjectComm((PetscObject)cloth), &cloth->system->fallback_ksp));
-    PetscCall(KSPSetOptionsPrefix(cloth->system->fallback_ksp, "hc_fallback_"));
+    PetscCall(KSPSetOptionsPrefix(cloth->system->fallback_ksp, ((PetscObject)cloth)->prefix));
+    PetscCall(KSPAppendOptionsPrefix(cloth->system->fallback_ksp, "hc_fallback_"));
     PetscCall(KSPSetType(cloth->system->fallback_ksp, KSPCG));
     PetscCall(KSPGetPC(cloth->system->fallback_ksp, &pc));
     PetscCall(PCSetType(pc, PCSOR));
@@ -141,7 +142,7 @@ PetscErrorCode ClothSystemSolveAt(Cloth cloth, Vec X, Vec V, Vec F, Vec W, Petsc
   if (report->solver != CLOTH_CHOICE_KSP) {
     PetscBool view; /* PETSc's own viewer shows the step's own KSP only */
 
-    PetscCall(PetscOptionsHasName(NULL, NULL, "-ksp_view_final_residual", &view));
+    PetscCall(PetscOptionsHasName(NULL, ((PetscObject)cloth)->prefix, "-ksp_view_final_residual", &view));
     if (view) PetscCall(PetscPrintf(PetscObjectComm((PetscObject)cloth), "KSP final norm of residual %g (the stiff KSP, -hc_stiff_)\n", (double)rnorm));
   }
   PetscCall(PetscLogEventEnd(CLOTH_Solve, cloth, 0, 0, 0));
