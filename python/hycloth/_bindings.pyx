@@ -7,6 +7,8 @@ Python holds it, after the cloth is destroyed too: ClothDestroy only drops the c
 PETSc itself is started by importing petsc4py: the library never calls PetscInitialize."""
 
 from cpython.exc cimport PyErr_Occurred
+from cpython.mem cimport PyMem_Malloc, PyMem_Free
+from cpython.ref cimport Py_INCREF, Py_DECREF
 from petsc4py.PETSc cimport (MPI_Comm, PetscObject, PetscVec, PetscKSP, PetscMat, PetscViewer,
                              Object, Vec, KSP, Mat, GetComm)
 from petsc4py import PETSc
@@ -27,11 +29,23 @@ cdef extern from "petsc.h" nogil:
     PetscErrorCode PetscOptionsInsertFileYAML(MPI_Comm, PetscOptions, const char *, PetscBool)
     PetscErrorCode PetscOptionsLeftGet(PetscOptions, PetscInt *, char ***, char ***)
     PetscErrorCode PetscOptionsLeftRestore(PetscOptions, PetscInt *, char ***, char ***)
+    PetscErrorCode PetscOptionsUsed(PetscOptions, const char *, PetscBool *)
+
+# petsc4py's code for "a Python callback raised": the Python exception is still pending
+cdef enum:
+    PETSC_ERR_PYTHON = -1
 
 cdef extern from "hycloth.h" nogil:
     ctypedef struct _p_Cloth
     ctypedef _p_Cloth *CCloth "Cloth"
     ctypedef const char *ClothType
+    ctypedef enum ClothSpringFamily:
+        CLOTH_STRUCTURAL
+        CLOTH_SHEAR
+        CLOTH_BENDING
+    # the Python exception of a force callback stays pending behind PETSC_ERR_PYTHON (as petsc4py's own callbacks)
+    ctypedef PetscErrorCode (*ClothForceFunction)(CCloth, PetscReal, PetscVec, PetscVec, PetscVec, void *) except PETSC_ERR_PYTHON
+    ctypedef PetscErrorCode (*ClothContextDestroy)(void **)
     ctypedef struct ClothStats:
         PetscInt  step
         PetscReal time
@@ -65,6 +79,7 @@ cdef extern from "hycloth.h" nogil:
         PetscReal error_estimate
         PetscReal wall_seconds
     int ClothCheckSceneFiles(MPI_Comm, int, char **)
+    PetscErrorCode ClothCheckSceneKeys(CCloth, int, char **)
     PetscErrorCode ClothCreate(MPI_Comm, CCloth *)
     PetscErrorCode ClothSetFromOptions(CCloth)
     PetscErrorCode ClothSetUp(CCloth)
@@ -86,10 +101,16 @@ cdef extern from "hycloth.h" nogil:
     PetscErrorCode ClothRestoreVelocities(CCloth, PetscVec *)
     PetscErrorCode ClothGetNaturalPositions(CCloth, PetscVec *)
     PetscErrorCode ClothGetNaturalVelocities(CCloth, PetscVec *)
-
-# petsc4py's code for "a Python callback raised": the Python exception is still pending
-cdef enum:
-    PETSC_ERR_PYTHON = -1
+    PetscErrorCode ClothSetParticles(CCloth, PetscInt, const PetscReal *, const PetscReal *)
+    PetscErrorCode ClothSetSprings(CCloth, PetscInt, const PetscInt *, const ClothSpringFamily *)
+    PetscErrorCode ClothSetPinned(CCloth, PetscInt, const PetscInt *)
+    PetscErrorCode ClothSetType(CCloth, ClothType)
+    PetscErrorCode ClothSetTimeStep(CCloth, PetscReal)
+    PetscErrorCode ClothGetTimeStep(CCloth, PetscReal *)
+    PetscErrorCode ClothSetOptionsPrefix(CCloth, const char *)
+    PetscErrorCode ClothGetOptionsPrefix(CCloth, const char **)
+    PetscErrorCode ClothAddForce(CCloth, ClothForceFunction, void *, ClothContextDestroy)
+    PetscErrorCode ClothGetMasses(CCloth, PetscVec *)
 
 
 class Error(PETSc.Error):
@@ -136,6 +157,29 @@ cdef Vec owned_vec(PetscVec v):
     cdef Vec w = Vec()
     w.vec = v
     return w
+
+
+cdef PetscErrorCode force_callback(CCloth cloth, PetscReal t, PetscVec X, PetscVec V, PetscVec F, void *ctx) except PETSC_ERR_PYTHON with gil:
+    """ClothAddForce's function for a Python callable: callable(t, X, V, F) with petsc4py Vecs that
+    hold references of their own for the call, given back after it (a Vec kept is then empty)"""
+    cdef Vec x = <Vec>hand_out(Vec(), <PetscObject>X)
+    cdef Vec v = <Vec>hand_out(Vec(), <PetscObject>V)
+    cdef Vec f = <Vec>hand_out(Vec(), <PetscObject>F)
+    try:
+        (<object>ctx)(t, x, v, f)
+    finally:
+        x.destroy()
+        v.destroy()
+        f.destroy()
+    return 0
+
+
+cdef PetscErrorCode force_context_destroy(void **ctx) with gil:
+    """The callable's reference, given back when the cloth destroys its force"""
+    if ctx[0] != NULL:
+        Py_DECREF(<object>ctx[0])
+        ctx[0] = NULL
+    return 0
 
 
 def check_scene_file(path, comm=None):
@@ -279,6 +323,101 @@ cdef class ClothHandle:
         w = hand_out(Vec(), <PetscObject>v)
         CHKERR(ClothRestoreVelocities(self.cloth, &v))
         return w
+
+    def set_options_prefix(self, prefix):
+        cdef CCloth c = self.live()
+        if prefix is None:
+            CHKERR(ClothSetOptionsPrefix(c, NULL))
+        else:
+            text = str(prefix).encode()
+            CHKERR(ClothSetOptionsPrefix(c, text))
+
+    def options_prefix(self):
+        cdef const char *prefix = NULL
+        CHKERR(ClothGetOptionsPrefix(self.live(), &prefix))
+        return (<bytes>prefix).decode() if prefix != NULL else None
+
+    def option_used(self, name):
+        """Whether PETSc's database holds `name` (no dash; with the prefix) and something read it"""
+        cdef PetscBool used = PETSC_FALSE
+        text = str(name).encode()
+        CHKERR(PetscOptionsUsed(NULL, text, &used))
+        return bool(used)
+
+    def check_scene_keys(self, paths):
+        args = [b"hycloth"]
+        for path in paths:
+            args += [b"-options_file_yaml", str(path).encode()]
+        cdef char **argv = <char **>PyMem_Malloc(len(args) * sizeof(char *))
+        if argv == NULL:
+            raise MemoryError()
+        try:
+            for i in range(len(args)):
+                argv[i] = args[i]
+            CHKERR(ClothCheckSceneKeys(self.live(), len(args), argv))
+        finally:
+            PyMem_Free(argv)
+
+    def set_particles(self, const PetscReal[::1] X, const PetscReal[::1] mass):
+        cdef const PetscReal *x = NULL
+        cdef const PetscReal *m = NULL
+        if X.shape[0] != 3 * mass.shape[0]:
+            raise ValueError(f"set_particles: {X.shape[0]} coordinates for {mass.shape[0]} masses: need 3 per particle")
+        if mass.shape[0] > 0:
+            x = &X[0]
+            m = &mass[0]
+        CHKERR(ClothSetParticles(self.live(), mass.shape[0], x, m))
+
+    def set_springs(self, const PetscInt[::1] ends, const PetscInt[::1] families):
+        cdef PetscInt ns = families.shape[0]
+        cdef const PetscInt *e = NULL
+        cdef ClothSpringFamily *fam = NULL
+        cdef PetscInt s
+        if ends.shape[0] != 2 * ns:
+            raise ValueError(f"set_springs: {ends.shape[0]} ends for {ns} families: need 2 per spring")
+        fam = <ClothSpringFamily *>PyMem_Malloc((ns if ns > 0 else 1) * sizeof(ClothSpringFamily))
+        if fam == NULL:
+            raise MemoryError()
+        try:
+            for s in range(ns):
+                fam[s] = <ClothSpringFamily>families[s]
+            if ns > 0:
+                e = &ends[0]
+            CHKERR(ClothSetSprings(self.live(), ns, e, fam))
+        finally:
+            PyMem_Free(fam)
+
+    def set_pinned(self, const PetscInt[::1] indices):
+        cdef const PetscInt *idx = NULL
+        if indices.shape[0] > 0:
+            idx = &indices[0]
+        CHKERR(ClothSetPinned(self.live(), indices.shape[0], idx))
+
+    def set_type(self, name):
+        text = str(name).encode()
+        CHKERR(ClothSetType(self.live(), text))
+
+    def set_time_step(self, dt):
+        CHKERR(ClothSetTimeStep(self.live(), dt))
+
+    def time_step(self):
+        cdef PetscReal dt = 0
+        CHKERR(ClothGetTimeStep(self.live(), &dt))
+        return dt
+
+    def add_force(self, callback):
+        cdef CCloth c = self.live()
+        Py_INCREF(callback)  # the cloth's reference, given back by force_context_destroy
+        try:
+            CHKERR(ClothAddForce(c, force_callback, <void *>callback, force_context_destroy))
+        except BaseException:
+            Py_DECREF(callback)
+            raise
+
+    def masses(self):
+        cdef PetscVec m = NULL
+        CHKERR(ClothGetMasses(self.live(), &m))
+        return owned_vec(m)
 
     def natural_positions(self):
         cdef PetscVec v = NULL

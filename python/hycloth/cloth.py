@@ -2,15 +2,80 @@
 
 Collective: every rank of the cloth's communicator makes the same calls in the same order, as
 with any PETSc object. PETSc starts when petsc4py is imported (call petsc4py.init(sys.argv)
-first to give it command-line options)."""
-import warnings
+first to give it command-line options).
 
+Every public function of the C API (src/hycloth.h) has its counterpart here, listed in C_API;
+the few that have none say why in C_API_NOT_WRAPPED (tests/test_python_api.py reads both)."""
+from __future__ import annotations
+
+import os
+import warnings
+from typing import Any, Callable, Mapping, Optional, Sequence, Union
+
+import numpy as np
 from petsc4py import PETSc
 
 from . import _bindings
 from .options import ScopedOptions
 
 Error = _bindings.Error
+
+# ClothSpringFamily, in its C order (set_springs takes the names or their indices)
+SPRING_FAMILIES = ("structural", "shear", "bending")
+
+# the C function -> its Python counterpart: "Cloth.<method or property>" or a function of this module
+C_API = {
+    "ClothCheckSceneFiles": "check_scene_file",
+    "ClothCheckSceneKeys": "Cloth.check_scene_keys",
+    "ClothCreate": "Cloth.__init__",
+    "ClothSetFromOptions": "Cloth.set_from_options",
+    "ClothSetUp": "Cloth.set_up",
+    "ClothStep": "Cloth.step",
+    "ClothRun": "Cloth.run",
+    "ClothView": "Cloth.view",
+    "ClothDestroy": "Cloth.destroy",
+    "ClothSetParticles": "Cloth.set_particles",
+    "ClothSetSprings": "Cloth.set_springs",
+    "ClothSetPinned": "Cloth.set_pinned",
+    "ClothSetType": "Cloth.set_type",
+    "ClothGetType": "Cloth.integrator",
+    "ClothSetTimeStep": "Cloth.set_time_step",
+    "ClothGetTimeStep": "Cloth.time_step",
+    "ClothSetSteps": "Cloth.set_steps",
+    "ClothGetSteps": "Cloth.requested_steps",
+    "ClothGetTime": "Cloth.time",
+    "ClothGetStats": "Cloth.stats",
+    "ClothGetCounts": "Cloth.spring_counts",
+    "ClothGetKSP": "Cloth.ksp",
+    "ClothGetMatrix": "Cloth.matrix",
+    "ClothGetPositions": "Cloth.positions",
+    "ClothRestorePositions": "Cloth.positions",
+    "ClothGetVelocities": "Cloth.velocities",
+    "ClothRestoreVelocities": "Cloth.velocities",
+    "ClothGetNaturalPositions": "Cloth.get_positions",
+    "ClothGetNaturalVelocities": "Cloth.get_velocities",
+    "ClothSetOptionsPrefix": "Cloth.__init__",
+    "ClothGetOptionsPrefix": "Cloth.options_prefix",
+    "ClothAddForce": "Cloth.add_force",
+    "ClothGetMasses": "Cloth.masses",
+}
+
+# the C functions with no Python counterpart, and why
+C_API_NOT_WRAPPED = {
+    "ClothInitializePackage": "called by ClothCreate (so by Cloth()) the first time; nothing to call from Python",
+    "ClothFinalizePackage": "registered with PetscRegisterFinalize by ClothInitializePackage: PETSc calls it at PetscFinalize (petsc4py's, at exit)",
+    "ClothRegister": "takes a C function that fills the integrator's ops table: an integrator is written in C, and registered from C",
+    "ClothAppendOptionsPrefix": "Cloth(prefix=...) gives the whole prefix before the options are read and put under it; "
+                                "appending to it afterwards would leave the Cloth's options under the old one",
+}
+
+ForceCallback = Callable[[float, PETSc.Vec, PETSc.Vec, PETSc.Vec], Any]
+
+
+def check_scene_file(path: Union[str, os.PathLike], comm: Optional[Any] = None) -> bool:
+    """True on every rank if the YAML scene file opens and parses on rank 0; else False, after rank
+    0 has printed why (file, line, problem) on stderr (ClothCheckSceneFiles). Collective."""
+    return _bindings.check_scene_file(path, comm)
 
 
 class Cloth:
@@ -21,11 +86,14 @@ class Cloth:
     the leading dash is optional; a value of None is a bare flag; 'options_file_yaml': a scene
     file, overridden by the keys after it). They stay in PETSc's options database until
     destroy(), then any values they replaced are put back (docs/python.md).
+    prefix: an options prefix ('left_'): the options go in under it (-left_hc_nx) and the cloth,
+    its KSPs and its matrix read them there (ClothSetOptionsPrefix), so Cloths alive at the same
+    time with different prefixes never share an option. None: no prefix, as the executable.
 
     The options are read at once (ClothSetFromOptions); set_up() builds the mesh, the partition
     and the solver, and runs by itself at the first step or when the solver is asked for."""
 
-    def __init__(self, comm=None, options=None):
+    def __init__(self, comm: Optional[Any] = None, options: Optional[Mapping[str, Any]] = None, prefix: Optional[str] = None):
         self.comm = PETSc.COMM_WORLD if comm is None else comm
         self._handle = _bindings.ClothHandle()
         # the petsc4py objects handed out, one each, so that `cloth.ksp is cloth.ksp`; each holds a
@@ -33,28 +101,147 @@ class Cloth:
         # after destroy(), which only drops these
         self._ksp = self._x = self._v = self._matrix = None
         self._input_range = None
-        self._options = ScopedOptions(options, self.comm)
+        self._setting_up = False
+        self._options = ScopedOptions(options, self.comm, prefix)
         try:
             self._handle.create(self.comm)
+            if self._options.prefix:
+                self._handle.set_options_prefix(self._options.prefix)
             self._handle.set_from_options()
         except BaseException:
             self.destroy()
             raise
 
+    def set_from_options(self) -> None:
+        """Reads the options again (ClothSetFromOptions): the Cloth's own and any set since in
+        PETSc's database (under its prefix). Before set_up(); Cloth() has read them once."""
+        self._handle.set_from_options()
+
+    # -- the mesh of the caller's, instead of the -hc_nx x -hc_ny grid (before set_up)
+
+    def set_particles(self, positions: Any, masses: Any) -> None:
+        """The cloth's particles instead of the grid (ClothSetParticles): positions an (n, 3)
+        array of rest positions (m), masses (kg) n values or one for all. Rest lengths come from
+        the positions; the initial state is them (scaled by -hc_initial_stretch), at rest. The
+        default pins are the grid's corners, so a given mesh has none until set_pinned() (or
+        -hc_pin_indices). The same arrays on every rank; before set_up()."""
+        x = np.ascontiguousarray(positions, dtype=PETSc.RealType)
+        if x.ndim != 2 or x.shape[1] != 3:
+            raise ValueError(f"set_particles: positions must be an (n, 3) array, not of shape {x.shape}")
+        m = np.ascontiguousarray(np.broadcast_to(np.asarray(masses, dtype=PETSc.RealType), (x.shape[0],)))
+        self._handle.set_particles(x.reshape(-1), m)
+
+    def set_springs(self, ends: Any, families: Any) -> None:
+        """The springs (ClothSetSprings): ends an (ns, 2) array of particle indices, families ns
+        names ('structural', 'shear', 'bending') or their indices 0, 1, 2 (one name or index:
+        all). Stiffness and damping come from each family's options (-hc_ks, -hc_kshear, ...).
+        After set_particles(); the same arrays on every rank."""
+        e = np.ascontiguousarray(ends, dtype=PETSc.IntType)
+        if e.ndim != 2 or e.shape[1] != 2:
+            raise ValueError(f"set_springs: ends must be an (ns, 2) array, not of shape {e.shape}")
+        names = [families] if isinstance(families, (str, int, np.integer)) else list(families)
+        codes = []
+        for f in names:
+            if isinstance(f, str):
+                if f not in SPRING_FAMILIES:
+                    raise ValueError(f"set_springs: unknown spring family {f!r}: use one of {', '.join(SPRING_FAMILIES)}")
+                codes.append(SPRING_FAMILIES.index(f))
+            elif int(f) in range(len(SPRING_FAMILIES)) and int(f) == f:
+                codes.append(int(f))
+            else:
+                raise ValueError(f"set_springs: spring family {f!r} is not 0, 1 or 2 ({', '.join(SPRING_FAMILIES)})")
+        fam = np.ascontiguousarray(np.broadcast_to(np.asarray(codes, dtype=PETSc.IntType), (e.shape[0],)))
+        self._handle.set_springs(e.reshape(-1), fam)
+
+    def set_pinned(self, indices: Sequence[int]) -> None:
+        """The pinned particles by input index (ClothSetPinned; as -hc_pin_indices), in addition
+        to -hc_pins' named ones. Before set_up()."""
+        self._handle.set_pinned(np.ascontiguousarray(np.atleast_1d(np.asarray(indices, dtype=PETSc.IntType)).reshape(-1)))
+
+    # -- the integrator and the step
+
+    def set_type(self, integrator: str) -> None:
+        """Chooses the integrator ('hybrid', 'implicit', 'explicit', 'rk4', 'bdf2', 'hybrid_bdf2';
+        ClothSetType), then reads the options again so that its own defaults and options apply
+        (an hc_integrator option given still wins, as in PETSc). Before set_up()."""
+        self._handle.set_type(integrator)
+        self._handle.set_from_options()
+
+    def set_time_step(self, dt: float) -> None:
+        """The time step h in seconds (ClothSetTimeStep; as -hc_dt). An hc_dt option wins when
+        the options are read again (set_from_options, set_type)."""
+        self._handle.set_time_step(float(dt))
+
+    @property
+    def time_step(self) -> float:
+        """The time step h in seconds (ClothGetTimeStep)."""
+        return self._handle.time_step()
+
+    def set_steps(self, steps: int) -> None:
+        """The -hc_steps total that run() goes to (ClothSetSteps)."""
+        if int(steps) != steps or steps < 1:
+            raise ValueError(f"set_steps: steps must be a positive whole number, not {steps!r}")
+        self._handle.set_steps(int(steps))
+
+    @property
+    def options_prefix(self) -> Optional[str]:
+        """The options prefix the cloth reads its options under (None: none; ClothGetOptionsPrefix)."""
+        return self._handle.options_prefix()
+
+    def add_force(self, force: ForceCallback) -> None:
+        """Adds force(t, X, V, F) to every force evaluation of every integrator (ClothAddForce): X
+        and V are copies of this rank's positions and velocities, F starts at zero and the
+        callback adds its force (N) to it, all petsc4py Vecs of block size 3 in the partition's
+        order (that of `positions` and `masses`), valid during the call only. It is called on
+        every rank at once (collective), once per force evaluation (each stage of rk4, and the
+        implicit integrators' explicit part): slow, a Python call each time, for experiments.
+        It has no Jacobian: in an implicit system it is explicit, on the right-hand side only,
+        like the wind. Its work counts in the stats' external_work, so the total-energy check
+        allows for it. An exception it raises comes out of step() or run() as itself (on the
+        other ranks as hycloth.Error: the evaluation fails on every rank)."""
+        if not callable(force):
+            raise TypeError(f"add_force: the force must be callable as force(t, X, V, F), not {force!r}")
+        self._handle.add_force(force)
+
+    def check_scene_keys(self) -> None:
+        """Checks the scene files of this Cloth's options (options_file_yaml) after set_up: every
+        hc_ key is an option the cloth knows and used (ClothCheckSceneKeys), or hycloth.Error
+        names the file, the key and the nearest known option. With a prefix, a key is checked as
+        the prefixed option the Cloth put into the database ('unknown or unused', without the
+        line: the library's check reads names without a prefix)."""
+        self.set_up()
+        prefix = self._options.prefix
+        if not prefix:
+            self._handle.check_scene_keys(self._options.scenes)
+            return
+        for path in self._options.scenes:
+            for name, _ in _bindings.read_yaml_options(path, self.comm):
+                if name.startswith("hc_") and not self._handle.option_used(prefix + name):
+                    raise Error(95, f"-options_file_yaml {path}: key '{name}' (given as -{prefix}{name}) is unknown, or not used by this "
+                                    f"cloth (an option of an effect missing from hc_effects, or of a mesh it does not have?)")
+
     # -- life cycle
 
-    def set_up(self):
+    def set_up(self) -> None:
         """Builds the mesh, the partition and the solver (once; later calls do nothing)."""
-        self._handle.set_up()
+        if self._setting_up:
+            return  # a force callback (add_force) is called during set-up: the set-up is under way
+        self._setting_up = True
+        try:
+            self._handle.set_up()
+        finally:
+            self._setting_up = False
 
-    def step(self):
+    def step(self) -> None:
         """One time step. Writes no output file (run() does)."""
+        self.set_up()  # here, not inside ClothStep: a force callback may ask the Cloth things during it
         self._handle.step()
 
-    def run(self, steps=None):
+    def run(self, steps: Optional[int] = None) -> None:
         """Runs `steps` more steps, or by default up to the -hc_steps total, as the executable
         does: -hc_output is written (created afresh by each run(), starting at the step the
         cloth is at), -hc_monitor prints, unused options are reported."""
+        self.set_up()
         current = self.step_number
         if steps is None:
             if current >= self.requested_steps:
@@ -66,7 +253,7 @@ class Cloth:
             self._handle.set_steps(current + int(steps))
         self._handle.run()
 
-    def destroy(self):
+    def destroy(self) -> None:
         """Destroys the C cloth and takes the Cloth's options out of the database. Collective;
         a second call does nothing. A KSP, Mat or Vec handed out and still held stays a valid
         PETSc object (it holds its own reference; the cloth no longer uses it) until it is
@@ -88,47 +275,55 @@ class Cloth:
                           "allocated until exit (call destroy(), or use `with hycloth.Cloth(...) as cloth:`)",
                           ResourceWarning, stacklevel=2)
 
-    def __enter__(self):
+    def __enter__(self) -> "Cloth":
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: Any) -> None:
         self.destroy()
 
-    def view(self):
+    def view(self) -> None:
         """Prints the set-up: sizes, materials, effects, the KSP (ClothView)."""
         self._handle.view()
 
     # -- where the run is
 
     @property
-    def time(self):
+    def time(self) -> float:
+        """The simulated time in seconds (ClothGetTime)."""
         return self._handle.time()[0]
 
     @property
-    def step_number(self):
+    def step_number(self) -> int:
+        """The steps taken (ClothGetTime)."""
         return self._handle.time()[1]
 
     @property
-    def requested_steps(self):
-        """The -hc_steps total that run() goes to."""
+    def requested_steps(self) -> int:
+        """The -hc_steps total that run() goes to (ClothGetSteps; set_steps sets it)."""
         return self._handle.get_steps()
 
     @property
-    def integrator(self):
+    def integrator(self) -> str:
+        """The integrator's name (ClothGetType); assigning it calls set_type."""
         return self._handle.integrator()
 
+    @integrator.setter
+    def integrator(self, name: str) -> None:
+        self.set_type(name)
+
     @property
-    def particles(self):
+    def particles(self) -> int:
+        """Particles of the whole cloth (ClothGetCounts)."""
         self.set_up()
         return self._handle.counts()[0]
 
     @property
-    def spring_counts(self):
-        """{'structural': n, 'shear': n, 'bending': n} over the whole cloth."""
+    def spring_counts(self) -> dict:
+        """{'structural': n, 'shear': n, 'bending': n} over the whole cloth (ClothGetCounts)."""
         self.set_up()
-        return dict(zip(("structural", "shear", "bending"), self._handle.counts()[1]))
+        return dict(zip(SPRING_FAMILIES, self._handle.counts()[1]))
 
-    def stats(self):
+    def stats(self) -> dict:
         """This step's report, the /stats row of the output file: step, time, kinetic_energy,
         potential_energy, implicit_particles, subregions, ksp_iterations, ksp_residual,
         ksp_reason, wall_seconds, ..."""
@@ -137,7 +332,7 @@ class Cloth:
     # -- the solver, as petsc4py objects of the library's own
 
     @property
-    def ksp(self):
+    def ksp(self) -> Optional[PETSc.KSP]:
         """The implicit system's KSP (None for the explicit and rk4 integrators). The same
         object for the whole run: a type, PC (also a Python PC) or monitor set on it is used
         from the next step on. Sets the cloth up if it is not yet."""
@@ -147,7 +342,7 @@ class Cloth:
         return self._ksp
 
     @property
-    def matrix(self):
+    def matrix(self) -> Optional[PETSc.Mat]:
         """This step's system matrix (None before a step has put springs in it). A new Mat
         whenever its pattern changes (-hc_system_pattern: with exact, whenever the set of implicit
         springs changes), so ask for it afresh each time: an old one
@@ -164,7 +359,7 @@ class Cloth:
     # -- the state
 
     @property
-    def positions(self):
+    def positions(self) -> PETSc.Vec:
         """Positions of this rank's particles as a petsc4py Vec (block size 3, partition order),
         the library's own: no copy; a change is seen by the next step."""
         self.set_up()
@@ -173,27 +368,39 @@ class Cloth:
         return self._x
 
     @property
-    def velocities(self):
+    def velocities(self) -> PETSc.Vec:
         """Velocities, as `positions`."""
         self.set_up()
         if self._v is None:
             self._v = self._handle.velocities()
         return self._v
 
-    def get_positions(self, gather=False):
+    @property
+    def masses(self) -> np.ndarray:
+        """The masses (kg) of this rank's particles as a NumPy array, in the partition's order
+        (that of `positions` and of add_force's Vecs: row l of F.array.reshape(-1, 3) is the
+        particle of masses[l]); a copy (ClothGetMasses), asked afresh after a repartition."""
+        self.set_up()
+        m = self._handle.masses()
+        try:
+            return m.getArray(readonly=True).copy()
+        finally:
+            m.destroy()
+
+    def get_positions(self, gather: bool = False) -> Optional[np.ndarray]:
         """Positions as a NumPy (n, 3) array in input particle order (row p is particle p).
         gather=False: this rank's rows, input_range[0] to input_range[1], on every rank.
         gather=True: the whole cloth on rank 0, None on the others."""
         self.set_up()
         return self._natural_array(self._handle.natural_positions(), gather)
 
-    def get_velocities(self, gather=False):
+    def get_velocities(self, gather: bool = False) -> Optional[np.ndarray]:
         """Velocities, as get_positions."""
         self.set_up()
         return self._natural_array(self._handle.natural_velocities(), gather)
 
     @property
-    def input_range(self):
+    def input_range(self) -> tuple:
         """(first, last + 1): the particles, in input order, whose rows get_positions() gives
         this rank."""
         self.set_up()  # (raises once destroyed)
@@ -220,7 +427,7 @@ class Cloth:
         finally:
             natural.destroy()
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         if not self._handle.alive:
             return "<hycloth.Cloth (destroyed)>"
         if self._handle.failed is not None:

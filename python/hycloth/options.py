@@ -1,11 +1,14 @@
-"""A Cloth's options in PETSc's global options database, for as long as the Cloth lives.
+"""A Cloth's options in PETSc's options database, for as long as the Cloth lives.
 
-The library reads its options from the global database, and not only at set-up: the matrix is
+The library reads its options from PETSc's one database, and not only at set-up: the matrix is
 re-created (and reads -mat_type) whenever the implicit set changes, and unused options are
 reported after the first step. So a Cloth's options go in when it is made and come out when it
-is destroyed, and any value they replaced is put back; two Cloths never inherit each other's
-options one after the other. (Two Cloths alive at the same time share the database.)"""
+is destroyed, and any value they replaced is put back; a Cloth never inherits the options of one
+destroyed before it. With an options prefix (Cloth(prefix="a_")) they go in under it (-a_hc_nx,
+-a_ksp_type) and the library reads them there, so Cloths alive at the same time with different
+prefixes never share an option; without one, two Cloths alive at once share the database."""
 import os
+import re
 import sys
 import tempfile
 
@@ -37,21 +40,34 @@ def option_name(key):
     return key.lstrip("-")
 
 
-class ScopedOptions:
-    """Puts a dict of options into the global database (in order: a YAML scene file given as
-    'options_file_yaml' goes in where it stands, so later keys override it, as on the command
-    line) and takes them out again with restore()."""
+def check_prefix(prefix):
+    """A PETSc options prefix: letters, digits and underscores, not starting with a dash or a digit
+    (PETSc's own rule is only 'no leading dash'; the rest keeps -PREFIXhc_nx one readable word)."""
+    if prefix is None:
+        return None
+    if not isinstance(prefix, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", prefix):
+        raise ValueError(f"prefix: an options prefix is letters, digits and underscores, such as 'left_', not {prefix!r}")
+    return prefix
 
-    def __init__(self, options, comm):
+
+class ScopedOptions:
+    """Puts a dict of options into the database, under `prefix` if one is given (in order: a YAML
+    scene file given as 'options_file_yaml' goes in where it stands, so later keys override it, as
+    on the command line) and takes them out again with restore()."""
+
+    def __init__(self, options, comm, prefix=None):
         # the values the options replaced, to put back: name -> previous value, or absent
         self._replaced = {}
-        self._db = PETSc.Options()
+        self.prefix = check_prefix(prefix)
+        self.scenes = []  # the scene files, in order (Cloth.check_scene_keys)
+        self._db = PETSc.Options(self.prefix) if self.prefix else PETSc.Options()
         try:
             for key, value in (options or {}).items():
                 name = option_name(key)
                 if name == SCENE_KEY:
                     for scene_name, scene_value in read_scene(value, comm):
                         self._set(scene_name, scene_value)
+                    self.scenes.append(os.fspath(value))
                 else:
                     self._set(name, option_value(value))
         except BaseException:
