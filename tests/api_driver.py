@@ -78,6 +78,11 @@ def prefix_isolation(prefix):
         out["ksp_prefix"] = cloth.ksp.getOptionsPrefix()
         out["integrator"] = cloth.integrator
     db.delValue("hc_nx")
+    # after its first step a cloth warns of its own unused options, not another live cloth's
+    other = hycloth.Cloth(options={"hc_nx": 4, "hc_ny": 4, "hc_output": "none", "hc_unused_other": 1}, prefix="other_")
+    with hycloth.Cloth(options={"hc_nx": 4, "hc_ny": 4, "hc_output": "none", "hc_steps": 1, "hc_fallback_ksp_max_it": 5}, prefix=prefix) as cloth:
+        cloth.run()
+    other.destroy()
     try:
         hycloth.Cloth(options={"hc_nx": 1, "hc_output": "none"}, prefix=prefix)
         out["error"] = None

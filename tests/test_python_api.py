@@ -181,7 +181,7 @@ def test_prefixed_options_come_and_go_with_their_cloth(session):
     assert "hc_nx" not in during  # nothing without a prefix
     assert not [name for name in both["database_after"] if name.startswith(("a_", "b_"))], both["database_after"]
     # neither warned about the other's options (each answers for its prefix only), nor about its own
-    assert "was set but never used" not in session.proc.stdout, session.proc.stdout
+    assert not re.search(r"option -[ab]_\S+ .*was set but never used", session.proc.stdout), session.proc.stdout
 
 
 def test_a_prefixed_output_file_records_its_own_options(session):
@@ -199,6 +199,9 @@ def test_a_prefixed_cloth_sees_only_its_options(session):
     assert iso["ksp_prefix"] == "iso_"
     assert "-hc_nx must be at least 2, not 1" in iso["error"] and "options prefix iso_" in iso["error"], iso["error"]
     assert not [name for name in iso["database_after"] if name.startswith("iso_")], iso["database_after"]
+    # its unused option warned about (the fallback never ran), the other live cloth's not
+    warnings = re.findall(r"WARNING: option -(\S+) .*was set but never used", session.proc.stdout)
+    assert "iso_hc_fallback_ksp_max_it" in warnings and not [w for w in warnings if w.startswith("other_")], warnings
 
 
 def test_a_given_mesh_steps_as_the_grid_it_copies(session):

@@ -110,7 +110,8 @@ static PetscErrorCode WarnUnusedOptions(Cloth cloth)
   for (PetscInt i = 0; i < n; i++) {
     PetscBool finalize_only, mine = PETSC_TRUE;
 
-    if (prefix && prefix[0]) PetscCall(PetscStrbeginswith(names[i], prefix, &mine));
+    /* (PETSc 3.18's PetscStrbeginswith looks for the last occurrence: "p_" is not found at the start of "p_ksp_max_it") */
+    if (prefix && prefix[0]) mine = (PetscBool)!strncmp(names[i], prefix, strlen(prefix));
     /* read only at PetscFinalize */
     PetscCall(PetscStrInList(names[i], "options_left,malloc_dump,malloc_debug,objects_dump,memory_view,log_view,log_view_memory", ',', &finalize_only));
     if (mine && !finalize_only)
