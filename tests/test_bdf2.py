@@ -36,6 +36,21 @@ def test_the_order_on_the_smooth_case_is_two(reference, tmp_path, integrator):
         assert fractions[0] > 0.5 and fractions[-1] < 0.5 and any(0 < f < 1 for f in fractions), fractions
 
 
+# the smooth case in a gusting wind, a force that depends on time: BDF2 reads every force at the
+# step's end, its time included (read at the start, the order was 0.99)
+GUSTS = Scene("pendulum_gusts", "meshes/pendulum.yaml", 0.5,
+              ["-hc_kc", 400, "-hc_effects", "gravity,wind", "-hc_wind_velocity", "0,0,3", "-hc_wind_coefficient", 0.5,
+               "-hc_wind_gust_amplitude", 0.9, "-hc_wind_gust_frequency", 4, "-hc_wind_implicit", "true"])
+
+
+def test_the_order_in_a_gusting_wind_is_two(tmp_path):
+    reference = run(GUSTS, Config("reference", "rk4", 1.25e-5), tmp_path)
+    results = [run(GUSTS, Config("bdf2", "bdf2", dt, ["-ksp_rtol", 1e-12]), tmp_path) for dt in STEPS]
+    errors = [position_error(r, reference) for r in results]
+    assert all(r.ok for r in results) and errors[0] > errors[1] > errors[2] > 0, errors
+    assert 1.9 <= slope(STEPS, errors) <= 2.1, errors
+
+
 @pytest.mark.parametrize("ranks", [1, 2])
 @pytest.mark.parametrize("integrator", ["bdf2", "hybrid_bdf2"])
 def test_a_step_that_gains_energy_falls_back_to_backward_euler(tmp_path, integrator, ranks):

@@ -44,7 +44,7 @@ static void Swap(Vec *a, Vec *b)
 static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
 {
   ClothBDF2      *bdf = (ClothBDF2 *)cloth->data;
-  const PetscReal h   = cloth->dt;
+  const PetscReal h = cloth->dt, t = cloth->time;
 
   PetscFunctionBegin;
   /* the current state becomes the previous one: the old previous one is kept in Xold, Vold */
@@ -65,11 +65,15 @@ static PetscErrorCode Step_BDF2(Cloth cloth, ClothStepReport *report)
     PetscCall(VecAXPBYPCZ(bdf->W, 1 + omega - a, b - omega, 0, cloth->V, bdf->Vold));
     PetscCall(VecAXPBY(cloth->X, -b, a, bdf->Xold));
     PetscCall(VecAXPBY(cloth->V, -b, a, bdf->Vold));
-    cloth->dt = h * (1 + omega) / (1 + 2 * omega);
+    /* the forces are the end's, at its time too: a gusting wind read at the start made the
+       formula first order (0.99 on the pendulum in a gusting wind) */
+    cloth->time = t + h;
+    cloth->dt   = h * (1 + omega) / (1 + 2 * omega);
     PetscCall(ClothStep_EulerAt(cloth, bdf->W, report));
     cloth->dt = h;
     PetscCall(ClothGhostUpdate(cloth, cloth->X));
     PetscCall(ClothStepGainsEnergy(cloth, cloth->X, cloth->V, start, &gains, NULL));
+    cloth->time = t;
     if (gains) {
       ClothStepReport be;
 
