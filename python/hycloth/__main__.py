@@ -1,9 +1,10 @@
-"""python -m hycloth: pictures and summaries of a run's output file (no MPI needed).
+"""python -m hycloth: pictures, summaries and exports of a run's output file (no MPI needed).
 
     python -m hycloth render run.h5 -o frame.png [--step K] [--color strain|implicit|rank|plain]
     python -m hycloth render run.h5 --movie run.gif [--every N] [--fps F]
     python -m hycloth plot run.h5 -o stats.png
     python -m hycloth info run.h5 [--no-verify]
+    python -m hycloth export run.h5 --format obj|ply|vtu|abc [-o DIR|PATTERN|FILE] [--step K | --every N | --all]
 
 A file that cannot be read (not hycloth output, truncated, damaged: its checksums do not match)
 gives one line naming it and what could not be read, and exit status 1; a reader that goes away
@@ -19,6 +20,8 @@ EXAMPLES = """examples:
   python -m hycloth render run.h5 --movie run.gif --every 2    every other output step
   python -m hycloth plot run.h5 -o stats.png                   energy, implicit share, KSP iterations
   python -m hycloth info run.h5                                and checks every dataset's checksum
+  python -m hycloth export run.h5 --format obj -o frames/      frames/run_000000.obj, ... (Blender)
+  python -m hycloth export run.h5 --format vtu -o vtu/         vtu/run_NNNNNN.vtu and vtu/run.pvd (ParaView)
 Each command has its own --help."""
 
 
@@ -121,9 +124,37 @@ def command_info(args):
     print("\n".join(lines))
 
 
+# the command-line spelling of export()'s arguments, for its errors
+EXPORT_FLAGS = {"output": "-o", "format": "--format", "steps": "--step", "every": "--every", "binary": "--ascii"}
+
+
+def command_export(args):
+    from . import export
+
+    try:
+        export.check_format(args.format, binary=not args.ascii)  # abc is refused before the file is read
+        with open_results(args.file, args.incomplete) as results:
+            done = export.export(results, args.output, args.format, steps=args.step, every=args.every, binary=not args.ascii)
+    except export.ExportError as e:
+        if e.argument not in EXPORT_FLAGS:  # the run's own data
+            raise CommandError(f"{e.value}: {e.message}") from None
+        value = "" if e.argument == "binary" else f" {e.value}"
+        raise CommandError(f"{EXPORT_FLAGS[e.argument]}{value}: {e.message}") from None
+    except OSError as e:  # a directory that cannot be made or written, a full disk
+        raise CommandError(f"-o {args.output or os.path.dirname(os.path.abspath(args.file))}: {e}") from None
+    files, steps = done.files, done.steps
+    if len(files) == 1:
+        print(f"Wrote {files[0]} (step {steps[0]})")
+    else:
+        print(f"Wrote {len(files)} {args.format.upper()} files, output steps {steps[0]} to {steps[-1]}: "
+              f"{files[0]} ... {os.path.basename(files[-1])}")
+    if done.collection:
+        print(f"Wrote {done.collection} (the time series: open it in ParaView)")
+
+
 def parser():
     top = argparse.ArgumentParser(
-        prog=PROG, description="Pictures and summaries of a hycloth run's HDF5 output (docs/python.md).",
+        prog=PROG, description="Pictures, summaries and exports of a hycloth run's HDF5 output (docs/python.md, docs/export.md).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = top.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
@@ -168,6 +199,39 @@ def parser():
     info.add_argument("--no-verify", action="store_true",
                       help="do not read the whole file to check every dataset's checksum (for a large file)")
     info.set_defaults(run=command_info)
+
+    export = commands.add_parser(
+        "export", help="write output steps as OBJ or PLY files (Blender), or VTU files and a .pvd (ParaView)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write one file per output step: positions exact (%.17g, or doubles), the faces as the\n"
+                    "output stores them (quads stay quads), per-vertex normals (area-weighted face normals).\n"
+                    "Each file is written to a hidden temporary name and renamed when whole (docs/export.md).",
+        epilog="""formats:
+  obj   Wavefront OBJ: v, vn, f v//vn; Blender imports the sequence STEM_NNNNNN.obj
+  ply   PLY, binary little endian (--ascii: text): vertex x y z nx ny nz as double, face lists
+  vtu   VTK unstructured grid through meshio, with velocity, normal, mass, pinned, rank, implicit,
+        kappa per vertex and strain per face, and STEM.pvd listing the files with their times
+        (ParaView opens it as a time series)
+  abc   Alembic: refused, no maintained Python binding for Alembic installs here; use obj
+output (-o):
+  DIR                       DIR/STEM_NNNNNN.EXT, NNNNNN the step (DIR is made if missing)
+  PATTERN                   a name with {step}, {frame} (0, 1, ... of the selection) or {stem},
+                            e.g. 'frames/cloth_{frame:04d}.obj'
+  FILE.EXT                  one file, with --step K
+  (none)                    the directory of RUN.h5""")
+    export.add_argument("file", metavar="RUN.h5", help="output file of a hycloth run")
+    export.add_argument("--format", required=True, type=str.lower, choices=("obj", "ply", "vtu", "abc"),
+                        help="file format (abc is refused: see below)")
+    export.add_argument("-o", "--output", metavar="DIR|PATTERN|FILE", default=None,
+                        help="where to write (default: the directory of RUN.h5)")
+    which = export.add_mutually_exclusive_group()
+    which.add_argument("--step", type=int, default=None, metavar="K", help="only output step K (-1: the last)")
+    which.add_argument("--every", type=positive_int, default=None, metavar="N",
+                       help="every N-th output step, and the last")
+    which.add_argument("--all", action="store_true", help="every output step (the default)")
+    export.add_argument("--ascii", action="store_true", help="PLY: write text rather than binary little endian")
+    export.add_argument("--incomplete", action="store_true", help="export a file whose run did not finish")
+    export.set_defaults(run=command_export)
     return top
 
 
