@@ -95,6 +95,13 @@ PETSC_EXTERN PetscErrorCode ClothSetParticles(Cloth, PetscInt, const PetscReal[]
 PETSC_EXTERN PetscErrorCode ClothSetSprings(Cloth, PetscInt, const PetscInt[], const ClothSpringFamily[]);
 PETSC_EXTERN PetscErrorCode ClothSetPinned(Cloth, PetscInt, const PetscInt[]);
 
+/* A mesh of triangles and quads given by the caller, made into the cloth as a -hc_mesh file is
+   (docs/meshes.md): nv vertices (3 coordinates each) and nf faces (4 corners each, 0-based, the
+   fourth -1 for a triangle), the same arrays on every rank. Springs, masses (-hc_density or
+   -hc_mass), display faces and the checks come from the faces; pins from -hc_pin_indices or
+   ClothSetPinned. Call before ClothSetFromOptions and ClothSetUp; errors name the face or vertex. */
+PETSC_EXTERN PetscErrorCode ClothSetFaces(Cloth, PetscInt, const PetscReal[], PetscInt, const PetscInt[]);
+
 PETSC_EXTERN PetscErrorCode ClothRegister(const char[], PetscErrorCode (*)(Cloth));
 PETSC_EXTERN PetscErrorCode ClothSetType(Cloth, ClothType);
 PETSC_EXTERN PetscErrorCode ClothGetType(Cloth, ClothType *);

@@ -1,4 +1,4 @@
-/* The model: mesh sources (the grid, OBJ files), the spring laws, the materials of regions, and the
+/* The model: mesh sources (the grid, OBJ and Gmsh files, ClothSetFaces), the spring laws, the materials of regions, and the
    scene files' keys */
 #ifndef CLOTH_MODEL_H
 #define CLOTH_MODEL_H
@@ -14,9 +14,10 @@ PETSC_INTERN PetscErrorCode ClothMeshBlock(MPI_Comm, PetscInt, PetscInt *, Petsc
 PETSC_INTERN PetscErrorCode ClothMeshKeepBlock(Cloth, ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshCheckMasses(Cloth, const ClothMesh *);
 
-/* mesh sources (grid.c, obj.c) */
+/* mesh sources (grid.c; obj.c: OBJ and Gmsh files, ClothSetFaces' arrays), and where -hc_mesh's file is (mesh_path.c) */
 PETSC_INTERN PetscErrorCode ClothMeshCreateGrid(Cloth, ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshCreateOBJ(Cloth, const char[], ClothMesh *);
+PETSC_INTERN PetscErrorCode ClothMeshFindFile(Cloth, char[], size_t);
 PETSC_INTERN PetscErrorCode ClothMeshDestroy(ClothMesh *);
 PETSC_INTERN PetscErrorCode ClothMeshApplyPins(Cloth, ClothMesh *);
 

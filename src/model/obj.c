@@ -1,8 +1,12 @@
-/* Mesh source: a Wavefront OBJ file of triangles and quads (docs/meshes.md).
+/* Mesh sources of triangles and quads (docs/meshes.md): a Wavefront OBJ file, a Gmsh file (-hc_mesh
+   name.msh) or the arrays of ClothSetFaces, all made into a mesh by one pipeline.
 
-   Every rank reads a chunk of the file and builds its block of the mesh, as the grid does
-   (obj_read.c, obj_checks.c, obj_springs.c; obj_file.h says how): no rank holds the whole file.
-   Particle p is the file's vertex p + 1 (OBJ counts from 1), pins come from -hc_pin_indices.
+   Each rank gets its block of the vertices and faces, as the grid builds only its block (an OBJ
+   file: every rank reads a chunk, obj_read.c; a Gmsh file: rank 0 streams it to the blocks,
+   gmsh_read.c and gmsh.c; the arrays: each rank copies its block, faces.c); then obj_checks.c and
+   obj_springs.c work on the blocks (obj_file.h says how): no rank holds the whole file.
+   Particle p is the source's vertex p (an OBJ file's vertex p + 1, a Gmsh file's p-th node);
+   pins come from -hc_pin_indices.
    Springs, each pair of particles at most once (structural before shear before bending):
      structural: every edge of a face;
      shear: both diagonals of every quad;
@@ -12,17 +16,20 @@
        corners opposite the edge; across two quads of a grid, the grid's skip-one springs.
    Mass: each face gives each of its corners an equal share of its area (or -hc_mass each).
    Display faces: the quads of an all-quad mesh, else triangles (quads split along corners 0-2).
-   A bad file stops with a message that names the file and the line; messages number vertices
-   as the file does, from 1. */
+   A bad file stops with a message that names the file and the line (ClothSetFaces: the face),
+   numbering vertices as the source does (obj_where.c). */
 #include "obj_file.h"
 #include "parallel/parallel.h"
+#include <ctype.h>
 
-/* Everything the reader holds (the group names only until the mesh takes them) */
-static PetscErrorCode ObjFileDestroy(ObjFile *obj)
+/* Everything a source holds (the group names only until the mesh takes them) */
+PetscErrorCode ObjFileDestroy(ObjFile *obj)
 {
   PetscFunctionBegin;
   PetscCall(PetscFree2(obj->X, obj->vline));
   PetscCall(PetscFree3(obj->corner, obj->fline, obj->fgroup));
+  PetscCall(PetscFree(obj->vtag));
+  PetscCall(PetscFree2(obj->ftag, obj->ctag));
   PetscCall(PetscFree(obj->cornerX));
   for (PetscInt g = 0; g < obj->ngroups; g++) PetscCall(PetscFree(obj->groups[g]));
   PetscCall(PetscFree(obj->groups));
@@ -122,16 +129,18 @@ static PetscErrorCode DisplayFaces(ObjFile *obj, ClothMesh *mesh)
   PetscFunctionReturn(0);
 }
 
-/* The mesh of the file obj names, this rank's block of it; whatever it stops at, what it
+/* The mesh of the source obj names, this rank's block of it; whatever it stops at, what it
    allocated is in obj or in mesh */
-static PetscErrorCode MeshFromFile(Cloth cloth, ObjFile *obj, ClothMesh *mesh)
+static PetscErrorCode MeshFromSource(Cloth cloth, ObjFile *obj, ClothMesh *mesh)
 {
   PetscFunctionBegin;
-  PetscCall(ObjRead(obj));
-  PetscCheck(obj->nv_global || obj->nf_global, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
-             "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", obj->path, obj->nlines);
-  PetscCheck(obj->nf_global, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
-             "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)", obj->path, obj->nlines, obj->nv_global);
+  if (obj->source == OBJ_SOURCE_OBJ) {
+    PetscCall(ObjRead(obj));
+    PetscCheck(obj->nv_global || obj->nf_global, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+               "-hc_mesh %s: the mesh file is empty (%" PetscInt_FMT " lines, no vertices and no faces)", obj->path, obj->nlines);
+    PetscCheck(obj->nf_global, obj->comm, PETSC_ERR_FILE_UNEXPECTED,
+               "-hc_mesh %s: the mesh file has no faces (%" PetscInt_FMT " lines, %" PetscInt_FMT " vertices)", obj->path, obj->nlines, obj->nv_global);
+  } else if (obj->source == OBJ_SOURCE_GMSH) PetscCall(GmshRead(obj)); /* it refuses a file without faces itself */
   PetscCall(ObjCheckFaces(obj));
   PetscCall(ObjCheckVertices(obj, cloth->shape.merge_tolerance));
   PetscCall(ObjBuildSprings(obj, mesh));
@@ -153,33 +162,55 @@ static PetscErrorCode MeshFromFile(Cloth cloth, ObjFile *obj, ClothMesh *mesh)
   PetscFunctionReturn(0);
 }
 
+/* Whether a path names a Gmsh file: its extension is .msh (any case) */
+static PetscBool IsGmsh(const char path[])
+{
+  const size_t n = strlen(path);
+
+  return (PetscBool)(n > 4 && path[n - 4] == '.' && tolower((unsigned char)path[n - 3]) == 'm' && tolower((unsigned char)path[n - 2]) == 's' &&
+                     tolower((unsigned char)path[n - 1]) == 'h');
+}
+
 /*
-  ClothMeshCreateOBJ - the mesh of a Wavefront OBJ file (-hc_mesh): particles, masses, springs
-  by family, display faces; no pins (ClothMeshApplyPins adds -hc_pin_indices). Collective: every
-  rank reads its chunk of the file and keeps its block of the mesh.
+  ClothMeshCreateOBJ - the mesh of -hc_mesh (an OBJ file, or a Gmsh file by its .msh extension)
+  or of ClothSetFaces' arrays, which name themselves as path: particles, masses, springs by
+  family, display faces; no pins (ClothMeshApplyPins adds -hc_pin_indices). Collective: every
+  rank keeps its block of the mesh.
 */
 PetscErrorCode ClothMeshCreateOBJ(Cloth cloth, const char path[], ClothMesh *mesh)
 {
   MPI_Comm          comm = PetscObjectComm((PetscObject)cloth);
-  ObjFile           obj  = {0};
+  ObjFile           file = {0}, *obj = &file;
+  PetscContainer    faces;
   PetscBool         set;
   PetscErrorCode    ierr;
   const char *const grid[] = {"-hc_nx", "-hc_ny", "-hc_width", "-hc_height", "-hc_orientation", "-hc_origin"};
 
   PetscFunctionBegin;
-  PetscCheck(!cloth->shape.user_mesh, comm, PETSC_ERR_ARG_WRONGSTATE, "-hc_mesh %s: the cloth already has particles from ClothSetParticles; give one mesh",
-             path);
-  /* given, but the mesh file sets what they would: say so rather than ignore them silently */
+  PetscCall(PetscObjectQuery((PetscObject)cloth, OBJ_FACES_KEY, (PetscObject *)&faces));
+  PetscCheck(!faces || !strcmp(path, OBJ_FACES_KEY), comm, PETSC_ERR_ARG_WRONGSTATE,
+             "-hc_mesh %s: the cloth already has faces from ClothSetFaces; give one mesh", path);
+  PetscCheck(!cloth->shape.user_mesh, comm, PETSC_ERR_ARG_WRONGSTATE, "%s%s: the cloth already has particles from ClothSetParticles; give one mesh",
+             faces ? "" : "-hc_mesh ", path);
+  /* given, but the mesh sets what they would: say so rather than ignore them silently */
   for (size_t k = 0; k < PETSC_STATIC_ARRAY_LENGTH(grid); k++) {
     PetscCall(PetscOptionsHasName(((PetscObject)cloth)->options, ((PetscObject)cloth)->prefix, grid[k], &set));
-    if (set) PetscCall(PetscPrintf(comm, "WARNING: %s does not apply with -hc_mesh %s: the mesh file gives the particles\n", grid[k], path));
+    if (set && faces) PetscCall(PetscPrintf(comm, "WARNING: %s does not apply with ClothSetFaces: its arrays give the particles\n", grid[k]));
+    else if (set) PetscCall(PetscPrintf(comm, "WARNING: %s does not apply with -hc_mesh %s: the mesh file gives the particles\n", grid[k], path));
   }
-  obj.path = path;
-  obj.comm = comm;
-  PetscCallMPI(MPI_Comm_size(comm, &obj.size));
-  PetscCallMPI(MPI_Comm_rank(comm, &obj.rank));
-  ierr = MeshFromFile(cloth, &obj, mesh);
-  PetscCall(ObjFileDestroy(&obj)); /* a rejected file leaves nothing allocated */
+  if (faces) PetscCall(PetscContainerGetPointer(faces, (void **)&obj)); /* the blocks ClothSetFaces filled */
+  else {
+    if (path == cloth->shape.mesh_file) PetscCall(ClothMeshFindFile(cloth, cloth->shape.mesh_file, sizeof(cloth->shape.mesh_file))); /* next to the scene */
+    obj->path   = path;
+    obj->source = IsGmsh(path) ? OBJ_SOURCE_GMSH : OBJ_SOURCE_OBJ;
+    obj->comm   = comm;
+    PetscCallMPI(MPI_Comm_size(comm, &obj->size));
+    PetscCallMPI(MPI_Comm_rank(comm, &obj->rank));
+  }
+  ierr = MeshFromSource(cloth, obj, mesh);
+  /* a rejected source leaves nothing allocated; the arrays' copy goes with the container */
+  if (faces) PetscCall(PetscObjectCompose((PetscObject)cloth, OBJ_FACES_KEY, NULL));
+  else PetscCall(ObjFileDestroy(obj));
   PetscCall(ierr);
   PetscFunctionReturn(0);
 }

@@ -1,18 +1,22 @@
-/* The OBJ reader's checks of a parsed file, on blocks: every corner names a vertex, once per
-   face; every face has an area; no two vertices closer than the merge tolerance; every vertex in
-   a face. Each reports the first offence in the order a whole-file reader would find it. */
+/* The checks of a mesh source's blocks (an OBJ or Gmsh file, ClothSetFaces' arrays): every corner
+   names a vertex, once per face; every face has an area; no two vertices closer than the merge
+   tolerance; every vertex in a face. Each reports the first offence in the order a whole-file
+   reader would find it, in the source's words (obj_where.c). */
 #include "obj_file.h"
 #include "parallel/parallel.h"
 
 /* a face whose area is at most this fraction of its longest edge squared has no area */
 #define DEGENERATE_AREA 1e-10
 
-/* "3 4 5" or "3 4 5 6": a face's vertices as the file numbers them, for messages */
-static PetscErrorCode FaceVertices(const PetscInt *c, char buf[], size_t size)
+/* "3 4 5" or "3 4 5 6": this rank's face f's vertices as the source numbers them, for messages */
+static PetscErrorCode FaceVertices(const ObjFile *obj, PetscInt f, char buf[], size_t size)
 {
+  PetscInt n[4];
+
   PetscFunctionBegin;
-  if (ObjFaceSize(c) == 3) PetscCall(PetscSNPrintf(buf, size, "%" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT, c[0] + 1, c[1] + 1, c[2] + 1));
-  else PetscCall(PetscSNPrintf(buf, size, "%" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT, c[0] + 1, c[1] + 1, c[2] + 1, c[3] + 1));
+  for (PetscInt k = 0; k < 4; k++) n[k] = ObjCornerNumber(obj, f, k);
+  if (ObjFaceSize(&obj->corner[4 * f]) == 3) PetscCall(PetscSNPrintf(buf, size, "%" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT, n[0], n[1], n[2]));
+  else PetscCall(PetscSNPrintf(buf, size, "%" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT, n[0], n[1], n[2], n[3]));
   PetscFunctionReturn(0);
 }
 
@@ -20,21 +24,24 @@ static PetscErrorCode FaceVertices(const PetscInt *c, char buf[], size_t size)
    positions are fetched from their blocks (obj->cornerX) and every face must have an area */
 PetscErrorCode ObjCheckFaces(ObjFile *obj)
 {
-  char      buf[128];
+  char      buf[128], where[PETSC_MAX_PATH_LEN + 64];
   PetscInt *index;
 
   PetscFunctionBegin;
   for (PetscInt f = 0; f < obj->nf && !ObjFailed(obj); f++) {
     const PetscInt *c = &obj->corner[4 * f], n = ObjFaceSize(c), line = obj->fline[f];
 
+    PetscCall(ObjFaceWhere(obj, line, obj->ftag ? obj->ftag[f] : -1, where, sizeof(where)));
+    /* only an OBJ file can point past its vertices: a Gmsh file's tags are resolved, and ClothSetFaces checks its arrays */
     for (PetscInt k = 0; k < n && !ObjFailed(obj); k++)
       if (c[k] >= obj->nv_global)
-        PetscCall(ObjFail(obj, line, 0, PETSC_ERR_FILE_UNEXPECTED, AT "vertex index %" PetscInt_FMT " is out of range: the file has %" PetscInt_FMT " vertices",
-                          obj->path, line, c[k] + 1, obj->nv_global));
+        PetscCall(ObjFail(obj, line, 0, PETSC_ERR_FILE_UNEXPECTED, "%svertex index %" PetscInt_FMT " is out of range: the file has %" PetscInt_FMT " vertices",
+                          where, c[k] + 1, obj->nv_global));
     for (PetscInt k = 0; k < n && !ObjFailed(obj); k++)
       for (PetscInt l = k + 1; l < n && !ObjFailed(obj); l++)
         if (c[k] == c[l])
-          PetscCall(ObjFail(obj, line, 0, PETSC_ERR_FILE_UNEXPECTED, AT "degenerate face: vertex %" PetscInt_FMT " appears twice", obj->path, line, c[k] + 1));
+          PetscCall(ObjFail(obj, line, 0, PETSC_ERR_FILE_UNEXPECTED, "%sdegenerate face: %s %" PetscInt_FMT " appears twice", where,
+                            ObjVertexNoun(obj, PETSC_FALSE), ObjCornerNumber(obj, f, k)));
   }
   PetscCall(ObjRaise(obj));
 
@@ -54,9 +61,10 @@ PetscErrorCode ObjCheckFaces(ObjFile *obj)
     /* a quad with three corners in a line has a vector area but is a triangle: check each corner */
     for (PetscInt k = 0; n == 4 && k < n; k++) area = PetscMin(area, ObjTriangleArea(&X[3 * ((k + 3) % 4)], &X[3 * k], &X[3 * ((k + 1) % 4)]));
     if (area > DEGENERATE_AREA * longest * longest) continue;
-    PetscCall(FaceVertices(c, buf, sizeof(buf)));
-    PetscCall(ObjFail(obj, obj->fline[f], 0, PETSC_ERR_FILE_UNEXPECTED, AT "degenerate face of vertices %s: no area (%g, with a longest edge of %g)", obj->path,
-                      obj->fline[f], buf, (double)area, (double)longest));
+    PetscCall(FaceVertices(obj, f, buf, sizeof(buf)));
+    PetscCall(ObjFaceWhere(obj, obj->fline[f], obj->ftag ? obj->ftag[f] : -1, where, sizeof(where)));
+    PetscCall(ObjFail(obj, obj->fline[f], 0, PETSC_ERR_FILE_UNEXPECTED, "%sdegenerate face of %s %s: no area (%g, with a longest edge of %g)", where,
+                      ObjVertexNoun(obj, PETSC_TRUE), buf, (double)area, (double)longest));
   }
   PetscCall(ObjRaise(obj));
   PetscFunctionReturn(0);
@@ -65,7 +73,7 @@ PetscErrorCode ObjCheckFaces(ObjFile *obj)
 /* a vertex as the duplicate search sees it */
 typedef struct {
   PetscReal proj, x[3];
-  PetscInt  index, line, halo; /* halo: sent from the next slab, for the pairs across the border */
+  PetscInt  index, line, tag, halo; /* tag: Gmsh's node tag; halo: sent from the next slab, for the pairs across the border */
 } SlabItem;
 
 /* No two vertices closer than rtol x the bounding-box diagonal. The vertices are sorted along a
@@ -80,6 +88,7 @@ static PetscErrorCode CheckDuplicates(ObjFile *obj, PetscReal rtol)
   PetscInt       *perm;
   PetscMPIInt    *dest;
   PetscInt        nsend = 0, n, cap = 2 * obj->nv + 1;
+  char            where[PETSC_MAX_PATH_LEN + 64], other[64];
 
   PetscFunctionBegin;
   for (PetscInt k = 0; k < 3; k++) box[k] = box[3 + k] = PETSC_MAX_REAL; /* lows, and minus the highs */
@@ -124,6 +133,7 @@ static PetscErrorCode CheckDuplicates(ObjFile *obj, PetscReal rtol)
       for (PetscInt k = 0; k < 3; k++) send[nsend].x[k] = obj->X[3 * p + k];
       send[nsend].index = obj->v0 + p;
       send[nsend].line  = obj->vline[p];
+      send[nsend].tag   = obj->vtag ? obj->vtag[p] : -1;
       send[nsend].halo  = r < own;
       dest[nsend++]     = r;
     }
@@ -146,10 +156,14 @@ static PetscErrorCode CheckDuplicates(ObjFile *obj, PetscReal rtol)
       const PetscReal dist = ObjDistance(p->x, q->x);
 
       if (dist > tol) continue;
+      PetscCall(ObjVertexWhere(obj, q->line, where, sizeof(where)));
+      if (obj->source == OBJ_SOURCE_ARRAYS) other[0] = 0;
+      else PetscCall(PetscSNPrintf(other, sizeof(other), " (line %" PetscInt_FMT ")", p->line));
       PetscCall(ObjFail(obj, obj->rank, i, PETSC_ERR_FILE_UNEXPECTED,
-                        AT "vertex %" PetscInt_FMT " is %g from vertex %" PetscInt_FMT " (line %" PetscInt_FMT
-                           "), within -hc_mesh_merge_tolerance %g of the bounding-box diagonal %g: duplicate vertices (merge them)",
-                        obj->path, q->line, q->index + 1, (double)dist, p->index + 1, p->line, (double)rtol, (double)diag));
+                        "%s%s %" PetscInt_FMT " is %g from %s %" PetscInt_FMT
+                        "%s, within -hc_mesh_merge_tolerance %g of the bounding-box diagonal %g: duplicate %s (merge them)",
+                        where, ObjVertexNoun(obj, PETSC_FALSE), ObjVertexNumber(obj, q->index, q->tag), (double)dist, ObjVertexNoun(obj, PETSC_FALSE),
+                        ObjVertexNumber(obj, p->index, p->tag), other, (double)rtol, (double)diag, ObjVertexNoun(obj, PETSC_TRUE)));
     }
   }
   PetscCall(PetscFree2(proj, perm));
@@ -178,9 +192,13 @@ static PetscErrorCode CheckUsed(ObjFile *obj)
   for (PetscInt k = 0; k < n; k++) used[got[k] - obj->v0] = PETSC_TRUE;
   PetscCall(PetscFree(got));
   for (PetscInt p = 0; p < obj->nv && !ObjFailed(obj); p++)
-    if (!used[p])
-      PetscCall(ObjFail(obj, obj->v0 + p, 0, PETSC_ERR_FILE_UNEXPECTED, AT "vertex %" PetscInt_FMT " is in no face: a particle would hang loose (remove it)",
-                        obj->path, obj->vline[p], obj->v0 + p + 1));
+    if (!used[p]) {
+      char where[PETSC_MAX_PATH_LEN + 64];
+
+      PetscCall(ObjVertexWhere(obj, obj->vline[p], where, sizeof(where)));
+      PetscCall(ObjFail(obj, obj->v0 + p, 0, PETSC_ERR_FILE_UNEXPECTED, "%s%s %" PetscInt_FMT " is in no face: a particle would hang loose (remove it)", where,
+                        ObjVertexNoun(obj, PETSC_FALSE), ObjVertexNumber(obj, obj->v0 + p, obj->vtag ? obj->vtag[p] : -1)));
+    }
   PetscCall(PetscFree(used));
   PetscCall(ObjRaise(obj));
   PetscFunctionReturn(0);

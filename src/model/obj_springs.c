@@ -1,4 +1,4 @@
-/* The springs of an OBJ mesh from its faces (the rules: obj.c), on blocks. Each face's edges go to
+/* The springs of a mesh from its faces (the rules: obj.c), on blocks, whatever its source. Each face's edges go to
    the block of the edge's lower vertex, which finds the one or two faces of every edge there:
    the edge's structural spring, and across two faces the bending ones. Every spring candidate
    then goes to the block of its lower end, which keeps each pair once (its first family) in the
@@ -8,9 +8,9 @@
 #include "parallel/parallel.h"
 
 /* the edge from corner k to corner k + 1 of a face, ends sorted; with the face, for the bending
-   springs and the messages */
+   springs and the messages (the face's line and Gmsh tag, the ends' numbers in the source's words) */
 typedef struct {
-  PetscInt a, b, face, k, line, corner[4];
+  PetscInt a, b, face, k, line, tag, na, nb, corner[4];
 } FaceEdge;
 
 /* a spring candidate, ends sorted */
@@ -94,6 +94,7 @@ static PetscErrorCode EdgeSprings(ObjFile *obj, PairList *list)
   FaceEdge    *send, *fe;
   PetscMPIInt *dest;
   PetscInt     nsend = 0, nfe;
+  char         where[PETSC_MAX_PATH_LEN + 64];
 
   PetscFunctionBegin;
   PetscCall(PetscMalloc2(4 * obj->nf, &send, 4 * obj->nf, &dest));
@@ -101,11 +102,16 @@ static PetscErrorCode EdgeSprings(ObjFile *obj, PairList *list)
     const PetscInt *c = &obj->corner[4 * f], n = ObjFaceSize(c);
 
     for (PetscInt k = 0; k < n; k++, nsend++) {
+      const PetscBool up = (PetscBool)(c[k] < c[(k + 1) % n]);
+
       send[nsend].a    = PetscMin(c[k], c[(k + 1) % n]);
       send[nsend].b    = PetscMax(c[k], c[(k + 1) % n]);
       send[nsend].face = obj->f0 + f;
       send[nsend].k    = k;
       send[nsend].line = obj->fline[f];
+      send[nsend].tag  = obj->ftag ? obj->ftag[f] : -1;
+      send[nsend].na   = ObjCornerNumber(obj, f, up ? k : (k + 1) % n);
+      send[nsend].nb   = ObjCornerNumber(obj, f, up ? (k + 1) % n : k);
       for (PetscInt l = 0; l < 4; l++) send[nsend].corner[l] = c[l];
       dest[nsend] = ClothBlockOwner(obj->nv_global, obj->size, send[nsend].a);
     }
@@ -122,10 +128,14 @@ static PetscErrorCode EdgeSprings(ObjFile *obj, PairList *list)
 
     for (g1 = g0 + 1; g1 < nfe && fe[g1].a == a && fe[g1].b == b; g1++) { }
     if (g1 - g0 > 2) {
+      const FaceEdge *E = &fe[g0];
+
+      PetscCall(ObjFaceWhere(obj, E[2].line, E[2].tag, where, sizeof(where)));
       PetscCall(ObjFail(obj, a, b, PETSC_ERR_FILE_UNEXPECTED,
-                        AT "the edge between vertices %" PetscInt_FMT " and %" PetscInt_FMT " is in %" PetscInt_FMT " faces (lines %" PetscInt_FMT
-                           ", %" PetscInt_FMT ", %" PetscInt_FMT "%s): non-manifold edges are rejected",
-                        obj->path, fe[g0 + 2].line, a + 1, b + 1, g1 - g0, fe[g0].line, fe[g0 + 1].line, fe[g0 + 2].line, g1 - g0 > 3 ? ", ..." : ""));
+                        "%sthe edge between %s %" PetscInt_FMT " and %" PetscInt_FMT " is in %" PetscInt_FMT " faces (%s %" PetscInt_FMT ", %" PetscInt_FMT
+                        ", %" PetscInt_FMT "%s): non-manifold edges are rejected",
+                        where, ObjVertexNoun(obj, PETSC_TRUE), E->na, E->nb, g1 - g0, ObjFaceNoun(obj, PETSC_TRUE), ObjFaceNumber(obj, E[0].line, E[0].tag),
+                        ObjFaceNumber(obj, E[1].line, E[1].tag), ObjFaceNumber(obj, E[2].line, E[2].tag), g1 - g0 > 3 ? ", ..." : ""));
       break;
     }
     PetscCall(AddPair(obj, list, a, b, CLOTH_STRUCTURAL));
@@ -133,8 +143,10 @@ static PetscErrorCode EdgeSprings(ObjFile *obj, PairList *list)
       const FaceEdge *A = &fe[g0], *B = &fe[g0 + 1];
 
       if (SameVertices(A, B)) {
-        PetscCall(ObjFail(obj, a, b, PETSC_ERR_FILE_UNEXPECTED, AT "this face has the same vertices as the face on line %" PetscInt_FMT ": a face given twice",
-                          obj->path, B->line, A->line));
+        PetscCall(ObjFaceWhere(obj, B->line, B->tag, where, sizeof(where)));
+        PetscCall(ObjFail(obj, a, b, PETSC_ERR_FILE_UNEXPECTED, "%sthis face has the same %s as %s %" PetscInt_FMT ": a face given twice", where,
+                          ObjVertexNoun(obj, PETSC_TRUE), obj->source == OBJ_SOURCE_OBJ ? "the face on line" : ObjFaceNoun(obj, PETSC_FALSE),
+                          ObjFaceNumber(obj, A->line, A->tag)));
         break;
       }
       for (PetscInt e = 0; e < 2; e++) {
