@@ -1,4 +1,4 @@
-"""The Wavefront OBJ meshes in meshes/, made reproducibly (docs/meshes.md):
+"""The meshes in meshes/ (Wavefront OBJ, and one Gmsh file), made reproducibly (docs/meshes.md):
 
   square_quad.obj  10 x 10 vertices, 1 m square, 81 quads: the grid of -hc_nx 10 -hc_ny 10,
                    vertex j*10 + i + 1 at (i/9, 0, -j/9), so -hc_pin_indices 0,9 are its top corners
@@ -7,7 +7,14 @@
   disk.obj         a disk of radius 0.5 m in the x-y plane, centre (vertex 1) and 6 rings of
                    6, 12, ..., 36 vertices joined into 216 triangles: a mesh that is no grid
 
+  gmsh_drape.msh   a 1 m square in the x-y plane (x 0..1, y -0.5..0.5) with a round hole of
+                   radius 0.1 m at its centre, meshed by Gmsh into unstructured triangles; the
+                   ring 0.1 < r < 0.2 around the hole is the physical group "collar", the rest
+                   "cloth" (Gmsh format 4.1, for meshes/gmsh_drape.yaml)
+
 Coordinates are written to round-trip exactly (Python's repr), computed as the grid computes them.
+The Gmsh mesh is the gmsh package's (build/venv has the version scripts/setup installs): another
+Gmsh version may place the nodes differently.
 """
 import argparse
 import math
@@ -70,6 +77,46 @@ def write_obj(path, comment, vertices, faces):
     print(f"wrote {path}: {len(vertices)} vertices, {len(faces)} faces")
 
 
+def gmsh_drape(path, hole=0.1, collar=0.2, size=0.035):
+    """The square with a hole of gmsh_drape.yaml, its collar a group of its own: Gmsh's OpenCASCADE
+    kernel cuts the shapes, the mesh is first-order triangles of at most `size` m, nodes and
+    elements numbered from 1 in the file's order."""
+    try:
+        import gmsh  # only this mesh needs it
+    except ImportError as e:
+        raise SystemExit(f"scripts/make_meshes: {path.name} needs the gmsh package in build/venv (scripts/setup installs it): {e}")
+
+    gmsh.initialize(readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("gmsh_drape")
+        occ = gmsh.model.occ
+        square = occ.addRectangle(0, -0.5, 0, 1, 1)
+        ring, _ = occ.cut([(2, occ.addDisk(0.5, 0, 0, collar, collar))], [(2, occ.addDisk(0.5, 0, 0, hole, hole))])
+        cloth, _ = occ.cut([(2, square)], [(2, occ.addDisk(0.5, 0, 0, collar, collar))])
+        occ.fragment(cloth, ring)  # one mesh across the circle r = collar
+        occ.synchronize()
+        surfaces = [tag for _, tag in gmsh.model.getEntities(2)]
+        area = {tag: occ.getMass(2, tag) for tag in surfaces}
+        collar_tags = [t for t in surfaces if abs(area[t] - math.pi * (collar ** 2 - hole ** 2)) < 1e-6]
+        assert len(collar_tags) == 1 and len(surfaces) == 2, (surfaces, area)
+        gmsh.model.addPhysicalGroup(2, [t for t in surfaces if t not in collar_tags], name="cloth")
+        gmsh.model.addPhysicalGroup(2, collar_tags, name="collar")
+        gmsh.option.setNumber("Mesh.MeshSizeMax", size)
+        gmsh.option.setNumber("Mesh.Algorithm", 6)  # Frontal-Delaunay
+        gmsh.option.setNumber("Mesh.ElementOrder", 1)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.renumberNodes()
+        gmsh.model.mesh.renumberElements()
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.option.setNumber("Mesh.Binary", 0)
+        gmsh.write(str(path))
+        nodes = len(gmsh.model.mesh.getNodes()[0])
+    finally:
+        gmsh.finalize()
+    print(f"wrote {path}: {nodes} nodes, Gmsh {gmsh.__version__}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out-dir", type=Path, default=REPO / "meshes", help="where to write (default: meshes/)")
@@ -84,6 +131,7 @@ def main():
     vertices, triangles = disk()
     write_obj(out / "disk.obj", "disk of radius 0.5 m in the x-y plane: centre (vertex 1) and 6 rings, triangles",
               vertices, triangles)
+    gmsh_drape(out / "gmsh_drape.msh")
 
 
 if __name__ == "__main__":

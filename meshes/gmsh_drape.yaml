@@ -1,0 +1,20 @@
+# A square cloth with a round hole, meshed by Gmsh into unstructured triangles (gmsh_drape.msh, made by scripts/make_meshes), dropped onto a sphere: the stiffer collar around the hole (the mesh's physical group "collar") settles on the ball and the rest drapes around it.
+hc_mesh: gmsh_drape.msh
+hc_integrator: hybrid
+hc_ks: 25
+hc_kc: 250
+hc_kshear: 10
+hc_kbend: 0.5
+hc_kd: 0.005
+hc_regions: 1
+hc_region1_group: collar
+hc_region1_ks: 100
+hc_region1_kc: 1000
+hc_dt: 1e-3
+hc_steps: 2000
+hc_output_every: 25
+hc_effects: gravity,sphere
+hc_sphere_center: 0.5,0,-0.5
+hc_sphere_radius: 0.3
+hc_sphere_friction: 0.3
+hc_output: gmsh_drape.h5
