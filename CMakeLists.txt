@@ -6,6 +6,10 @@ set(CMAKE_C_EXTENSIONS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
+option(HYCLOTH_TESTS "Build the C tests (ctest); a wheel's build leaves them out" ON)
+# installed copies find PETSc, HDF5 and MPI where they were linked (Debian keeps PETSc in its own
+# directory, off the loader's path); each target adds $ORIGIN for its own neighbours below
+set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
@@ -30,10 +34,24 @@ add_executable(hycloth_exe src/main.c)
 set_target_properties(hycloth_exe PROPERTIES OUTPUT_NAME hycloth)
 target_link_libraries(hycloth_exe PRIVATE hycloth)
 
-enable_testing()
-add_subdirectory(tests)
+if(HYCLOTH_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
 
-# the Python package's extension module (python/CMakeLists.txt)
+# the Python package's extension module (python/CMakeLists.txt), built in <build>/bindings/
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/CMakeLists.txt)
-  add_subdirectory(python)
+  add_subdirectory(python bindings)
+endif()
+
+# pip install (scikit-build-core sets SKBUILD): the compiled part goes into the package directory,
+# site-packages/hycloth/ (the prefix is the wheel's platlib), beside the pure-Python modules. The
+# executable sits in hycloth/bin/, and the `hycloth` console command (hycloth/command.py) execs
+# it: a wheel cannot know where pip will put its scripts relative to site-packages (bin/ and
+# lib/python3.X/site-packages in a venv, /usr/local/bin and .../dist-packages on Debian), but
+# hycloth/bin/ -> hycloth/ is fixed.
+if(SKBUILD)
+  set_target_properties(hycloth_exe PROPERTIES INSTALL_RPATH "$ORIGIN/..")
+  install(TARGETS hycloth LIBRARY DESTINATION hycloth)
+  install(TARGETS hycloth_exe RUNTIME DESTINATION hycloth/bin)
 endif()

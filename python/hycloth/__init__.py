@@ -5,21 +5,18 @@
     python -m hycloth render|plot|info ...   pictures and summaries of an output file
     hycloth.runs.run(args, ranks=2)          the executable run (under mpiexec), its errors and -log_view
 
-Cloth is loaded on first use, so reading and drawing results never starts MPI or PETSc.
-See docs/python.md."""
-import pkgutil
-
-# The compiled extension (hycloth._bindings) is built into <build>/python/hycloth/, apart from
-# these sources; with both parent directories on sys.path (scripts/setup's hycloth.pth), this
-# makes the package span the two.
-__path__ = pkgutil.extend_path(__path__, __name__)
-
-from .results import Results, ResultsError, open  # noqa: E402  (after __path__ is complete)
+Cloth is loaded on first use, so reading and drawing results never starts MPI or PETSc; the
+results reader (h5py) is loaded on first use too, so `import hycloth` alone loads nothing (the
+`hycloth` console command, hycloth.command, imports it on every rank). See docs/python.md."""
 
 __all__ = ["Cloth", "Error", "Results", "ResultsError", "open"]
 
 
 def __getattr__(name):
+    if name in ("Results", "ResultsError", "open"):
+        from . import results
+        value = globals()[name] = getattr(results, name)  # found directly from now on
+        return value
     if name in ("Cloth", "Error"):
         try:
             from . import cloth
@@ -27,8 +24,12 @@ def __getattr__(name):
             if "_bindings" not in str(e):
                 raise
             raise ImportError(
-                "hycloth's compiled extension (hycloth._bindings) was not found: build it with "
-                "scripts/setup (or cmake --build build), and use the interpreter it sets up, "
-                "build/venv/bin/python, which finds it through hycloth.pth") from e
+                "hycloth's compiled extension (hycloth._bindings) was not found: install the package "
+                "with pip (in the repository, scripts/setup does, into build/venv), and use that "
+                "environment's interpreter (build/venv/bin/python); docs/python.md, Set-up") from e
         return getattr(cloth, name)
     raise AttributeError(f"module 'hycloth' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -11,7 +11,9 @@ it prints that they look at:
     runs.option_defaults()      # the executable's defaults, read from its -help
 
 Which executable: the `exe` argument, else the environment variable HYCLOTH_EXE, else
-build/hycloth of the repository this package sits in (python/hycloth/ -> the top directory).
+build/hycloth of the repository this package sits in (python/hycloth/ -> the top directory),
+else, for an installed package (pip install), the package's own executable, the one its `hycloth`
+console command runs (hycloth.command), else a `hycloth` beside sys.executable or on PATH.
 `ranks=N` runs it under `mpiexec -n N`; `ranks=None` runs it directly (an MPI singleton). Open
 MPI's variables for running as root and for more ranks than cores are set in the child's
 environment when they are not set already; stdin is /dev/null; a run that takes longer than its
@@ -22,12 +24,17 @@ import ast
 import functools
 import os
 import re
+import shutil
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
+# the package is the repository's python/hycloth/ (an editable install, or sources on sys.path),
+# not an installed copy in site-packages/hycloth/, whose REPO is no repository
+IN_REPOSITORY = (REPO / "CMakeLists.txt").is_file()
 PYTHON = REPO / "build" / "venv" / "bin" / "python"  # the interpreter scripts/setup makes
 TIMEOUT = 300  # seconds: the default timeout of a run
 # what a run that finished its output file prints (src/output.c)
@@ -39,10 +46,21 @@ OPEN_MPI_DEFAULTS = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONF
 
 
 def executable(exe=None):
-    """The executable to run: `exe`, else $HYCLOTH_EXE, else build/hycloth in the repository."""
+    """The executable to run: `exe`, else $HYCLOTH_EXE, else build/hycloth in the repository,
+    else the installed package's own (hycloth/bin/hycloth), else `hycloth` beside sys.executable
+    (a venv's bin/), else the one on PATH (as a path, existing or not)."""
     if exe is not None:
         return Path(exe)
-    return Path(os.environ.get("HYCLOTH_EXE") or REPO / "build" / "hycloth")
+    if os.environ.get("HYCLOTH_EXE"):
+        return Path(os.environ["HYCLOTH_EXE"])
+    if IN_REPOSITORY:
+        return REPO / "build" / "hycloth"
+    from .command import installed_executable
+    installed = installed_executable()
+    if installed is not None:
+        return installed
+    beside = Path(sys.executable).parent / "hycloth"
+    return beside if beside.exists() else Path(shutil.which("hycloth") or beside)
 
 
 def command(args=(), ranks=1, exe=None):
