@@ -10,6 +10,7 @@ option(HYCLOTH_TESTS "Build the C tests (ctest); a wheel's build leaves them out
 # installed copies find PETSc, HDF5 and MPI where they were linked (Debian keeps PETSc in its own
 # directory, off the loader's path); each target adds $ORIGIN for its own neighbours below
 set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
+set(CMAKE_INSTALL_MESSAGE LAZY) # an install names only the files it changed
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
@@ -54,4 +55,15 @@ if(SKBUILD)
   set_target_properties(hycloth_exe PROPERTIES INSTALL_RPATH "$ORIGIN/..")
   install(TARGETS hycloth LIBRARY DESTINATION hycloth)
   install(TARGETS hycloth_exe RUNTIME DESTINATION hycloth/bin)
+  # The editable install (pyproject.toml) installs into a tree that stays, build/python/: every
+  # build refreshes it (only what changed, said once), so `ninja -C build` after an edit reaches
+  # `import hycloth` as well as build/hycloth
+  string(FIND "${SKBUILD_PLATLIB_DIR}" "${CMAKE_BINARY_DIR}/" at)
+  if(SKBUILD_STATE STREQUAL "editable" AND at EQUAL 0)
+    add_custom_target(hycloth_editable ALL
+      COMMAND ${CMAKE_COMMAND} --install ${CMAKE_BINARY_DIR} --prefix ${SKBUILD_PLATLIB_DIR}
+      COMMENT "Refreshing the editable install's compiled part in ${SKBUILD_PLATLIB_DIR}/hycloth"
+      VERBATIM)
+    add_dependencies(hycloth_editable hycloth hycloth_exe hycloth_bindings)
+  endif()
 endif()
