@@ -115,6 +115,28 @@ def user_mesh(options, steps, output):
                 "given_counts": (cloth.particles, cloth.spring_counts)}
 
 
+def faces_mesh(options, mesh, steps, output):
+    """A mesh file's vertices and faces (from its run's /mesh) given back through set_faces: the
+    same cloth, stepped the same"""
+    with hycloth.Cloth(options={**options, "hc_mesh": mesh, "hc_output": output}) as filed:
+        filed.run(steps)
+        filed_end = filed.get_positions(gather=True)
+        filed_counts = (filed.particles, filed.spring_counts)
+    arrays = None
+    if COMM.rank == 0:
+        with hycloth.open(output) as run:
+            arrays = (run.mesh.rest_position, run.mesh.faces, run.mesh.pinned)
+    x, faces, pinned = COMM.bcast(arrays, root=0)
+    given = {k: v for k, v in options.items() if k != "hc_pin_indices"}
+    with hycloth.Cloth(options={**given, "hc_output": "none"}) as cloth:
+        cloth.set_faces(x, faces)
+        cloth.set_pinned(pinned)
+        for _ in range(steps):
+            cloth.step()
+        return {"rest": x, "filed": filed_end, "given": cloth.get_positions(gather=True), "filed_counts": filed_counts,
+                "given_counts": (cloth.particles, cloth.spring_counts), "face_size": faces.shape[1]}
+
+
 def setters(options):
     """set_type, set_time_step, set_steps and their getters"""
     with hycloth.Cloth(options=options) as cloth:
@@ -197,7 +219,8 @@ def scene_keys(good, unused, prefix):
     return out
 
 
-SCENARIOS = {f.__name__: f for f in (alone, together, prefix_isolation, user_mesh, setters, added_force, force_error, scene_keys)}
+SCENARIOS = {f.__name__: f for f in (alone, together, prefix_isolation, user_mesh, faces_mesh, setters, added_force, force_error,
+                                      scene_keys)}
 
 
 def main():

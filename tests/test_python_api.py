@@ -126,6 +126,9 @@ class Session:
             ["prefix_isolation", {"prefix": "iso_"}],
             ["user_mesh", {"options": {"hc_nx": 7, "hc_ny": 5, "hc_dt": 2e-3, "ksp_rtol": 1e-12, "hc_pins": "top"}, "steps": 15,
                            "output": str(tmp_path / "grid.h5")}],
+            *[["faces_mesh", {"key": f"faces_{name}", "options": {"hc_dt": 2e-3, "ksp_rtol": 1e-12, "hc_pin_indices": "0,1"},
+                              "mesh": str(REPO / "meshes" / f"square_{name}.obj"), "steps": 15, "output": str(tmp_path / f"{name}.h5")}]
+              for name in ("quad", "tri")],
             ["setters", {"options": {"hc_nx": 4, "hc_ny": 4, "hc_mass": 0.01, "hc_output": "none"}}],
             ["force_error", {"key": "error_everywhere", "options": {"hc_nx": 4, "hc_ny": 4, "hc_output": "none"}, "ranks_raising": list(range(ranks))}],
             ["force_error", {"key": "error_on_rank0", "options": {"hc_nx": 4, "hc_ny": 4, "hc_output": "none"}, "ranks_raising": [0]}],
@@ -210,6 +213,15 @@ def test_a_given_mesh_steps_as_the_grid_it_copies(session):
     difference = np.abs(r["given"] - r["grid"]).max()
     assert np.abs(r["grid"] - r["rest"]).max() > 1e-3  # the cloth moved
     assert difference <= 1e-12, f"the given mesh ends {difference} m from the grid's run"
+
+
+@pytest.mark.parametrize("name,face_size", [("quad", 4), ("tri", 3)])
+def test_faces_given_step_as_the_mesh_file_they_copy(session, name, face_size):
+    r = session.results[f"faces_{name}"]
+    assert r["face_size"] == face_size and r["given_counts"] == r["filed_counts"]
+    assert np.abs(r["filed"] - r["rest"]).max() > 1e-3  # the cloth moved
+    difference = np.abs(r["given"] - r["filed"]).max()
+    assert difference <= 1e-12, f"the faces given end {difference} m from the mesh file's run"
 
 
 def test_setters_and_getters(session):

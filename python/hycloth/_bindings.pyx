@@ -104,6 +104,7 @@ cdef extern from "hycloth.h" nogil:
     PetscErrorCode ClothSetParticles(CCloth, PetscInt, const PetscReal *, const PetscReal *)
     PetscErrorCode ClothSetSprings(CCloth, PetscInt, const PetscInt *, const ClothSpringFamily *)
     PetscErrorCode ClothSetPinned(CCloth, PetscInt, const PetscInt *)
+    PetscErrorCode ClothSetFaces(CCloth, PetscInt, const PetscReal *, PetscInt, const PetscInt *)
     PetscErrorCode ClothSetType(CCloth, ClothType)
     PetscErrorCode ClothSetTimeStep(CCloth, PetscReal)
     PetscErrorCode ClothGetTimeStep(CCloth, PetscReal *)
@@ -386,6 +387,17 @@ cdef class ClothHandle:
             CHKERR(ClothSetSprings(self.live(), ns, e, fam))
         finally:
             PyMem_Free(fam)
+
+    def set_faces(self, const PetscReal[::1] X, const PetscInt[::1] corners):
+        cdef const PetscReal *x = NULL
+        cdef const PetscInt *c = NULL
+        if X.shape[0] % 3 or corners.shape[0] % 4:
+            raise ValueError("set_faces: 3 coordinates per vertex and 4 corners per face")
+        if X.shape[0] > 0:
+            x = &X[0]
+        if corners.shape[0] > 0:
+            c = &corners[0]
+        CHKERR(ClothSetFaces(self.live(), X.shape[0] // 3, x, corners.shape[0] // 4, c))
 
     def set_pinned(self, const PetscInt[::1] indices):
         cdef const PetscInt *idx = NULL

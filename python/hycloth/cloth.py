@@ -37,6 +37,7 @@ C_API = {
     "ClothSetParticles": "Cloth.set_particles",
     "ClothSetSprings": "Cloth.set_springs",
     "ClothSetPinned": "Cloth.set_pinned",
+    "ClothSetFaces": "Cloth.set_faces",
     "ClothSetType": "Cloth.set_type",
     "ClothGetType": "Cloth.integrator",
     "ClothSetTimeStep": "Cloth.set_time_step",
@@ -152,6 +153,25 @@ class Cloth:
                 raise ValueError(f"set_springs: spring family {f!r} is not 0, 1 or 2 ({', '.join(SPRING_FAMILIES)})")
         fam = np.ascontiguousarray(np.broadcast_to(np.asarray(codes, dtype=PETSc.IntType), (e.shape[0],)))
         self._handle.set_springs(e.reshape(-1), fam)
+
+    def set_faces(self, vertices: Any, faces: Any) -> None:
+        """The cloth from a mesh of triangles and quads instead of the grid (ClothSetFaces), made
+        as a -hc_mesh file is (docs/meshes.md): vertices an (nv, 3) array of rest positions (m),
+        faces an (nf, 4) array of vertex indices from 0 (-1 as the fourth of a triangle) or an
+        (nf, 3) array of triangles. Springs, masses (-hc_density, -hc_mass), display faces and the
+        mesh's checks come from the faces; no named pins (set_pinned, -hc_pin_indices). The options
+        are read again after it (a mesh reads -hc_mesh_merge_tolerance). The same arrays on every
+        rank; before set_up()."""
+        x = np.ascontiguousarray(vertices, dtype=PETSc.RealType)
+        if x.ndim != 2 or x.shape[1] != 3:
+            raise ValueError(f"set_faces: vertices must be an (nv, 3) array, not of shape {x.shape}")
+        f = np.asarray(faces, dtype=PETSc.IntType)
+        if f.ndim != 2 or f.shape[1] not in (3, 4):
+            raise ValueError(f"set_faces: faces must be an (nf, 4) or (nf, 3) array of vertex indices, not of shape {f.shape}")
+        if f.shape[1] == 3:
+            f = np.hstack([f, np.full((f.shape[0], 1), -1, dtype=PETSc.IntType)])
+        self._handle.set_faces(x.reshape(-1), np.ascontiguousarray(f).reshape(-1))
+        self._handle.set_from_options()
 
     def set_pinned(self, indices: Sequence[int]) -> None:
         """The pinned particles by input index (ClothSetPinned; as -hc_pin_indices), in addition
