@@ -137,6 +137,36 @@ def faces_mesh(options, mesh, steps, output):
                 "given_counts": (cloth.particles, cloth.spring_counts), "face_size": faces.shape[1]}
 
 
+def meshio_mesh(options, path, steps, read=None):
+    """A mesh file run as -hc_mesh, and the same file (or `read`, the same mesh in another format)
+    read by meshio and given by Cloth.from_mesh: the same cloth, stepped the same"""
+    import meshio
+
+    with hycloth.Cloth(options={**options, "hc_mesh": path}) as filed:
+        for _ in range(steps):
+            filed.step()
+        filed_end, filed_counts = filed.get_positions(gather=True), (filed.particles, filed.spring_counts)
+    with hycloth.Cloth.from_mesh(meshio.read(read or path), options=options) as given:
+        for _ in range(steps):
+            given.step()
+        return {"filed": filed_end, "given": given.get_positions(gather=True), "filed_counts": filed_counts,
+                "given_counts": (given.particles, given.spring_counts)}
+
+
+def meshio_refused(points, cells):
+    """What from_mesh, or the set-up that checks the mesh, says of a meshio.Mesh(points, cells):
+    the exception's type and message"""
+    import meshio
+
+    try:
+        with hycloth.Cloth.from_mesh(meshio.Mesh(np.array(points, dtype=float), [(kind, np.array(c)) for kind, c in cells]),
+                                     options={"hc_output": "none"}) as cloth:
+            cloth.set_up()
+    except Exception as e:  # the test reads which one, and its words
+        return {"type": type(e).__name__, "message": str(e)}
+    return {"type": None, "message": ""}
+
+
 def setters(options):
     """set_type, set_time_step, set_steps and their getters"""
     with hycloth.Cloth(options=options) as cloth:
@@ -219,8 +249,8 @@ def scene_keys(good, unused, prefix):
     return out
 
 
-SCENARIOS = {f.__name__: f for f in (alone, together, prefix_isolation, user_mesh, faces_mesh, setters, added_force, force_error,
-                                      scene_keys)}
+SCENARIOS = {f.__name__: f for f in (alone, together, prefix_isolation, user_mesh, faces_mesh, meshio_mesh, meshio_refused, setters,
+                                      added_force, force_error, scene_keys)}
 
 
 def main():

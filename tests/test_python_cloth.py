@@ -12,6 +12,7 @@ import subprocess
 from pathlib import Path
 
 import h5py
+import meshio
 import numpy as np
 import pytest
 from hycloth import runs
@@ -265,6 +266,7 @@ def docs_example():
 def test_the_example_of_the_docs_runs(tmp_path):
     (tmp_path / "meshes").mkdir()
     (tmp_path / "meshes" / "hanging.yaml").write_text((REPO / "meshes" / "hanging.yaml").read_text())
+    (tmp_path / "meshes" / "gmsh_drape.msh").write_text((REPO / "meshes" / "gmsh_drape.msh").read_text())
     (tmp_path / "example.py").write_text(docs_example())
     proc = subprocess.run([str(PYTHON), "example.py"], cwd=tmp_path, stdin=subprocess.DEVNULL,
                           capture_output=True, text=True, timeout=TIMEOUT)
@@ -278,3 +280,9 @@ def test_the_example_of_the_docs_runs(tmp_path):
         # run() after one step: the file starts there and ends at the 200 steps of the example
         assert sorted(f["steps"])[0] == "000001" and sorted(f["steps"])[-1] == "000200"
         assert f["stats"]["ksp_iterations"].max() > 0
+        last = f["steps"]["000200"]["position"][()]
+    # every 5th of the frames (one each 20 steps, from step 1) exported, one OBJ each, read back by meshio to the bit
+    assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == [f"hanging_{k:06d}.obj" for k in (1, 100, 200)]
+    assert "3 OBJ frames, the last with 1024 vertices" in proc.stdout, proc.stdout
+    assert np.array_equal(meshio.read(tmp_path / "frames" / "hanging_000200.obj").points, last)
+    assert re.search(r"drape: 1044 particles, .*t = 0\.0\d\d s", proc.stdout), proc.stdout

@@ -1,8 +1,10 @@
 """hycloth from Python.
 
-    hycloth.Cloth(comm=None, options=None)   the solver, stepped from Python (petsc4py, MPI)
+    hycloth.Cloth(comm=None, options=None, prefix=None)   the solver, stepped from Python (petsc4py, MPI)
+    hycloth.Cloth.from_mesh(meshio_mesh, ...)            a cloth of any mesh meshio reads
     hycloth.open("run.h5")                   a run's output file, read with h5py (no MPI)
     python -m hycloth render|plot|info ...   pictures and summaries of an output file
+    python -m hycloth export run.h5 --format obj|ply|vtu   its frames for Blender, ParaView, ...
     hycloth.runs.run(args, ranks=2)          the executable run (under mpiexec), its errors and -log_view
 
 Cloth is loaded on first use, so reading and drawing results never starts MPI or PETSc; the

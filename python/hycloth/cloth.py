@@ -70,6 +70,38 @@ C_API_NOT_WRAPPED = {
                                 "appending to it afterwards would leave the Cloth's options under the old one",
 }
 
+# meshio's cell types: the faces of a cloth, and those a surface mesh may carry beside them
+FACE_CELLS = {"triangle": 3, "quad": 4}
+IGNORED_CELLS = ("vertex", "line")
+
+
+def mesh_faces(mesh: Any) -> tuple:
+    """(vertices (nv, 3), faces (nf, 4) with -1 as a triangle's fourth) of a meshio.Mesh's points
+    and triangle and quad cells, for set_faces; vertex and line cells are left out; ValueError
+    for any other cell type, or for a mesh without points or faces."""
+    points = np.asarray(getattr(mesh, "points", None), dtype=float)
+    if points.ndim != 2 or points.shape[0] == 0 or points.shape[1] not in (2, 3):
+        raise ValueError(f"from_mesh: the mesh's points must be an (n, 2) or (n, 3) array, not {points.shape} "
+                         "(give a meshio.Mesh, e.g. meshio.read(path))")
+    if points.shape[1] == 2:
+        points = np.hstack([points, np.zeros((points.shape[0], 1))])
+    blocks = []
+    for block in getattr(mesh, "cells", []):
+        kind, data = block.type, np.asarray(block.data)
+        if kind in IGNORED_CELLS:
+            continue
+        if kind not in FACE_CELLS:
+            raise ValueError(f"from_mesh: cells of type '{kind}' ({len(data)} of them) are not faces of a cloth: "
+                             "give triangle and quad cells (vertex and line cells are left out)")
+        faces = np.full((len(data), 4), -1, dtype=PETSc.IntType)
+        faces[:, :FACE_CELLS[kind]] = data
+        blocks.append(faces)
+    if not blocks:
+        raise ValueError(f"from_mesh: the mesh has no triangle or quad cells (its cells: "
+                         f"{', '.join(b.type for b in getattr(mesh, 'cells', [])) or 'none'})")
+    return points, np.vstack(blocks)
+
+
 ForceCallback = Callable[[float, PETSc.Vec, PETSc.Vec, PETSc.Vec], Any]
 
 
@@ -172,6 +204,24 @@ class Cloth:
             f = np.hstack([f, np.full((f.shape[0], 1), -1, dtype=PETSc.IntType)])
         self._handle.set_faces(x.reshape(-1), np.ascontiguousarray(f).reshape(-1))
         self._handle.set_from_options()
+
+    @classmethod
+    def from_mesh(cls, mesh: Any, comm: Optional[Any] = None, options: Optional[Mapping[str, Any]] = None,
+                  prefix: Optional[str] = None) -> "Cloth":
+        """A Cloth of a meshio.Mesh, so of anything meshio reads (Gmsh, VTK, PLY, STL, Abaqus, ...:
+        meshio.read(path)), through set_faces: its points (2-D points get z = 0) and its triangle
+        and quad cells, in the order meshio gives them, with the checks of a -hc_mesh file. Vertex
+        and line cells are left out (Gmsh's points and boundary curves); any other cell (a
+        tetrahedron, a second-order triangle) is refused by name. Particle p is meshio's point p.
+        comm, options, prefix: as Cloth(); the same mesh on every rank."""
+        vertices, faces = mesh_faces(mesh)
+        cloth = cls(comm, options, prefix)
+        try:
+            cloth.set_faces(vertices, faces)
+        except BaseException:
+            cloth.destroy()
+            raise
+        return cloth
 
     def set_pinned(self, indices: Sequence[int]) -> None:
         """The pinned particles by input index (ClothSetPinned; as -hc_pin_indices), in addition

@@ -109,7 +109,8 @@ static PetscErrorCode ShapeSetFromOptions(PetscOptionItems *PetscOptionsObject, 
   PetscBool          set;
 
   PetscFunctionBegin;
-  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_mesh", "Wavefront OBJ file of triangles and quads, instead of the grid (docs/meshes.md)",
+  PetscCall(ClothOptionsString(PetscOptionsObject, "-hc_mesh",
+                               "Mesh file of triangles and quads instead of the grid: Wavefront OBJ, or Gmsh .msh (ASCII 4.1 or 2.2) (docs/meshes.md)",
                                shape->mesh_file, sizeof(shape->mesh_file), &set));
   /* read only with a mesh file, so that a scene giving it without one is told so (model/scene.c) */
   if (shape->mesh_file[0])
