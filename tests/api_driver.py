@@ -5,8 +5,6 @@
 As tests/python_driver.py: SPEC.json holds [[scenario, {arguments}], ...], each runs on every rank
 in order and rank 0 pickles {key: result}. Positions are gathered in input order, so results do
 not depend on the partition."""
-import json
-import pickle
 import sys
 
 import petsc4py
@@ -18,6 +16,7 @@ from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 
 import hycloth  # noqa: E402
+from driver_main import drive  # noqa: E402
 
 COMM = MPI.COMM_WORLD
 
@@ -253,17 +252,5 @@ SCENARIOS = {f.__name__: f for f in (alone, together, prefix_isolation, user_mes
                                       added_force, force_error, scene_keys)}
 
 
-def main():
-    with open(sys.argv[1]) as f:
-        spec = json.load(f)
-    results = {"ranks": COMM.size}
-    for name, arguments in spec["scenarios"]:
-        key = arguments.pop("key", name)
-        results[key] = SCENARIOS[name](**arguments)
-    if COMM.rank == 0:
-        with open(sys.argv[2], "wb") as f:
-            pickle.dump(results, f)
-
-
 if __name__ == "__main__":
-    main()
+    drive(SCENARIOS, COMM)

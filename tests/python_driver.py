@@ -6,8 +6,6 @@ SPEC.json: {"scenarios": [[name, {arguments}], ...]}; each scenario below runs i
 rank and rank 0 writes {name: result} to OUT.pickle. The pytest process never starts MPI itself
 (it launches mpiexec), so every Cloth lives here. PETSc options after the two file names (e.g.
 -malloc_debug -malloc_dump) go to PetscInitialize."""
-import json
-import pickle
 import sys
 
 import petsc4py
@@ -19,6 +17,7 @@ from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 
 import hycloth  # noqa: E402
+from driver_main import drive  # noqa: E402
 
 COMM = MPI.COMM_WORLD
 
@@ -222,17 +221,5 @@ SCENARIOS = {f.__name__: f for f in (stepped, explicit, run, python_pc, monitor,
                                       options_scope, leak_loop, leak_on_purpose)}
 
 
-def main():
-    with open(sys.argv[1]) as f:
-        spec = json.load(f)
-    results = {"ranks": COMM.size}
-    for name, arguments in spec["scenarios"]:
-        key = arguments.pop("key", name)
-        results[key] = SCENARIOS[name](**arguments)
-    if COMM.rank == 0:
-        with open(sys.argv[2], "wb") as f:
-            pickle.dump(results, f)
-
-
 if __name__ == "__main__":
-    main()
+    drive(SCENARIOS, COMM)

@@ -16,10 +16,10 @@ import pytest
 
 from conftest import REPO, TIMEOUT, petsc_error_message, run_hycloth
 from test_bad_input import assert_failed_cleanly, assert_no_output
+from test_mesh_input import FAMILIES, last_positions, run_mesh, springs_by_family  # the OBJ tests' readers of a run
 
 MESHES = REPO / "meshes"
 TIGHT = ["-ksp_rtol", "1e-12"]
-FAMILIES = ("structural", "shear", "bending")
 
 # -- a test-side reader of the two formats (nodes in file order, triangles and quads), written
 #    again from Gmsh's description of them, to write the same mesh as OBJ
@@ -113,21 +113,6 @@ def gmsh_meshes(tmp_path_factory):
     write_obj_of(msh41, d / "holed_41.obj")
     write_obj_of(msh22, d / "holed_22.obj")
     return d
-
-
-def springs_by_family(f):
-    springs, family = np.sort(f["mesh/springs"][()], axis=1), f["mesh/spring_family"][()]
-    return {name: set(map(tuple, springs[family == k].tolist())) for k, name in enumerate(FAMILIES)}
-
-
-def run_mesh(tmp_path, mesh, args=(), ranks=1, name="run.h5"):
-    return run_hycloth(["-hc_mesh", mesh, *args], ranks, tmp_path, output=tmp_path / name).output
-
-
-def last_positions(path):
-    with h5py.File(path, "r") as f:
-        assert f.attrs["complete"] == 1
-        return f[f"steps/{max(f['steps'], key=int)}/position"][()]
 
 
 def assert_same_mesh(a, b):
