@@ -77,12 +77,31 @@ typedef struct {
   PetscBool user_mesh;                     /* the caller gave the particles (ClothSetParticles) */
 } ClothShapeOptions;
 
-/* Pins, by name or input index, and their common velocity */
+/* How the pins move (integrators/pin_motion.c): on straight lines at -hc_pin_velocity, or twisted:
+   each end's pins turn about the axis joining the ends, in opposite directions */
+typedef enum {
+  CLOTH_PIN_LINEAR,
+  CLOTH_PIN_TWIST
+} ClothPinMotion;
+
+/* The twist's axis, found from the initial pins at set-up, and the pins' points at the step's end */
 typedef struct {
-  char      names[PETSC_MAX_PATH_LEN];
-  PetscBool names_given; /* -hc_pins was given: a mesh of the caller's keeps them (and is told they need the grid) */
-  PetscInt *indices, n;
-  PetscReal velocity[3]; /* every pin moves at it: a cloth pulled by its pins */
+  PetscBool  known;
+  PetscReal  point[3], axis[3]; /* at t = 0; the point moves at -hc_pin_velocity */
+  PetscReal  radius;            /* the largest pin's distance from the axis */
+  PetscReal *target;            /* 3 per owned particle: where a pin is at the step's end */
+  PetscInt   ntarget;
+} ClothPinTwist;
+
+/* Pins, by name or input index, and their motion */
+typedef struct {
+  char           names[PETSC_MAX_PATH_LEN];
+  PetscBool      names_given; /* -hc_pins was given: a mesh of the caller's keeps them (and is told they need the grid) */
+  PetscInt      *indices, n;
+  PetscReal      velocity[3]; /* every pin moves at it: a cloth pulled by its pins */
+  ClothPinMotion motion;      /* -hc_pin_motion */
+  PetscReal      twist_rate;  /* -hc_pin_twist_rate (rad/s): each end's angular speed */
+  ClothPinTwist  twist;
 } ClothPinOptions;
 
 /* What a run writes and prints */

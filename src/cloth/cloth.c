@@ -18,6 +18,7 @@ PetscLogEvent CLOTH_Forces, CLOTH_Criterion, CLOTH_Subregions, CLOTH_Assembly, C
 
 const char *const        ClothSpringFamilies[]   = {"structural", "shear", "bending", "ClothSpringFamily", "CLOTH_", NULL};
 static const char *const ClothOrient[]           = {"vertical", "horizontal", "ClothOrientation", "CLOTH_", NULL};
+static const char *const ClothPinMotions[]       = {"linear", "twist", "ClothPinMotion", "CLOTH_PIN_", NULL};
 static PetscBool         ClothPackageInitialized = PETSC_FALSE;
 
 /*@C
@@ -177,7 +178,8 @@ static PetscErrorCode MaterialsSetFromOptions(PetscOptionItems *PetscOptionsObje
 
 static PetscErrorCode PinsSetFromOptions(PetscOptionItems *PetscOptionsObject, Cloth cloth)
 {
-  PetscInt  pins[4096], npin = (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins);
+  MPI_Comm  comm = PetscObjectComm((PetscObject)cloth);
+  PetscInt  pins[4096], npin = (PetscInt)PETSC_STATIC_ARRAY_LENGTH(pins), motion = (PetscInt)cloth->pins.motion;
   PetscBool set;
 
   PetscFunctionBegin;
@@ -190,6 +192,17 @@ static PetscErrorCode PinsSetFromOptions(PetscOptionItems *PetscOptionsObject, C
     PetscCall(PetscStrncpy(cloth->pins.names, "none", sizeof(cloth->pins.names)));
   PetscCall(ClothOptionsVec3(PetscOptionsObject, PetscObjectComm((PetscObject)cloth), "-hc_pin_velocity",
                              "Velocity of every pinned particle vx,vy,vz (m/s): pins move on straight lines", "vx,vy,vz", cloth->pins.velocity, NULL));
+  PetscCall(
+    ClothOptionsEList(PetscOptionsObject, "-hc_pin_motion",
+                      "How pins move: linear (at -hc_pin_velocity) or twist (each end's pins turn about the axis joining the ends, in opposite directions, "
+                      "at -hc_pin_twist_rate, and move at -hc_pin_velocity)",
+                      ClothPinMotions, 2, &motion, NULL));
+  cloth->pins.motion = (ClothPinMotion)motion;
+  PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_pin_twist_rate",
+                             "Angular speed of each end's pins about the axis with -hc_pin_motion twist (rad/s)", CLOTH_UNCHECKED, &cloth->pins.twist_rate,
+                             NULL));
+  PetscCall(ClothOptionsRequire((PetscBool)!PetscIsInfOrNanReal(cloth->pins.twist_rate), "-hc_pin_twist_rate must be a finite number (rad/s), not %g",
+                                (double)cloth->pins.twist_rate));
   PetscCall(ClothOptionsIntArray(PetscOptionsObject, "-hc_pin_indices", "Pinned particles by input index", pins, &npin, &set));
   if (set) PetscCall(ClothSetPinned(cloth, npin, pins));
   PetscFunctionReturn(0);
@@ -403,6 +416,7 @@ PetscErrorCode ClothDestroy(Cloth *cloth)
   PetscCall(ClothMeshDestroy(&c->mesh));
   PetscCall(ClothDistributeReset(c));
   PetscCall(PetscFree(c->pins.indices));
+  PetscCall(PetscFree(c->pins.twist.target));
   PetscCall(PetscFree(c->run.settings));
   PetscCall(ClothSplitDestroy(c));
   PetscCall(ClothSystemDestroy(&c->system));

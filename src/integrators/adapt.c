@@ -139,6 +139,7 @@ PetscErrorCode ClothAdaptSetUp(Cloth cloth)
   PetscErrorCode (*create)(ClothAdapt);
 
   PetscFunctionBegin;
+  PetscCall(ClothPinMotionSetUp(cloth)); /* -hc_pin_motion twist: its axis, and the initial pins' velocity */
   if (adapt->tol == 0) PetscFunctionReturn(0);
   PetscCheck(cloth->ops->estimate, PetscObjectComm((PetscObject)cloth), PETSC_ERR_USER_INPUT,
              "-hc_adapt_tol: -hc_integrator %s has no error estimate; use explicit, implicit, hybrid, bdf2 or hybrid_bdf2", ((PetscObject)cloth)->type_name);
@@ -158,9 +159,11 @@ static PetscErrorCode Substep(Cloth cloth, PetscReal t, PetscReal h, PetscReal t
   PetscFunctionBegin;
   cloth->time = t;
   cloth->dt   = h;
-  PetscCall(ClothWorkBegin(cloth)); /* what wind, drag and moving pins do is counted (work.c) */
+  PetscCall(ClothPinMotionBegin(cloth, t, h)); /* -hc_pin_motion twist: the pins' velocities to their points at t + h */
+  PetscCall(ClothWorkBegin(cloth));            /* what wind, drag and moving pins do is counted (work.c) */
   PetscCall(cloth->ops->step(cloth, report));
   PetscCall(ClothEffectsConstrain(cloth, ClothContactHeld(cloth)));
+  PetscCall(ClothPinMotionEnd(cloth));
   cloth->time = t_end;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothComputeEnergies(cloth, &report->energies[0], &report->energies[1]));

@@ -112,8 +112,10 @@ PetscErrorCode ClothBlowupSetUp(Cloth cloth)
   cloth->blowup->initial_energy = cloth->stats.kinetic_energy + cloth->stats.potential_energy;
   cloth->blowup->work_total     = 0;
   /* in the pins' frame the cloth starts at -u, so in ours it can move at up to about 2u */
-  if (cloth->layout.npinned_global)
+  PetscCall(ClothPinMotionSetUp(cloth));
+  if (cloth->layout.npinned_global && cloth->pins.motion == CLOTH_PIN_LINEAR)
     cloth->blowup->energy_scale += 2 * mass * (PetscSqr(cloth->pins.velocity[0]) + PetscSqr(cloth->pins.velocity[1]) + PetscSqr(cloth->pins.velocity[2]));
+  else if (cloth->layout.npinned_global) cloth->blowup->energy_scale += 2 * mass * PetscSqr(ClothPinsSpeed(cloth)); /* u plus the fastest pin's turning */
   /* the work the effects' forces at the start would do over the cloth's size: gravity's is
      m_total 9.81 L, inside the scale; one far above the bound (a 1e4 m/s wind) explains a blow-up
      by itself */

@@ -172,7 +172,7 @@ PetscErrorCode ClothStep_EulerAt(Cloth cloth, Vec W, ClothStepReport *report)
   PetscCall(VecGetArrayRead(DV, (const PetscScalar **)&dv));
   PetscCall(VecGetArray(cloth->X, &x));
   PetscCall(VecGetArray(cloth->V, &v));
-  /* a pinned particle keeps its prescribed velocity (zero, or -hc_pin_velocity) */
+  /* a pinned particle keeps its prescribed velocity (zero, -hc_pin_velocity, or the twist's chord: pin_motion.c) */
   for (PetscInt l = 0; l < cloth->nlocal; l++) {
     for (PetscInt c = 0; c < 3; c++) {
       if (!cloth->pinned[l]) v[3 * l + c] += dv[3 * l + c];

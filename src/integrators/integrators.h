@@ -72,6 +72,13 @@ struct _ClothBlowup {
   PetscReal        end_power;       /* the power at the end state of the paper's step newton.c kept */
   PetscBool        end_power_known; /* this step kept one */
 };
+/* how the pins move: -hc_pin_motion (pin_motion.c) */
+PETSC_INTERN PetscErrorCode ClothPinMotionSetUp(Cloth);
+PETSC_INTERN PetscErrorCode ClothPinMotionBegin(Cloth, PetscReal, PetscReal);
+PETSC_INTERN PetscErrorCode ClothPinMotionEnd(Cloth);
+PETSC_INTERN PetscBool      ClothPinsMove(Cloth);
+PETSC_INTERN PetscReal      ClothPinsSpeed(Cloth);
+
 PETSC_INTERN PetscErrorCode ClothBlowupCreate(struct _ClothBlowup **);
 PETSC_INTERN PetscErrorCode ClothBlowupSetFromOptions(PetscOptionItems *, Cloth);
 PETSC_INTERN PetscErrorCode ClothBlowupDestroy(struct _ClothBlowup **);

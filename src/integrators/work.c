@@ -2,7 +2,7 @@
    drag) and by pins that move. Their power at a state (X, V) is
      P = sum over free particles of f_i . v_i + sum over pinned ones of -F_i . u,
    f_i the forces of those effects, F_i the springs' and effects' force on a pinned particle moving
-   at u (the pin holds it with -F_i). A step is credited with h max(P_start, P_end): backward Euler
+   at u (the pin holds it with -F_i; u is its velocity in the step, pin_motion.c). A step is credited with h max(P_start, P_end): backward Euler
    meets its energy inequality with the end state's forces (h P_end for the pins), a wind evaluated
    at the start does its work with the start's force, and a step is never credited with more than
    the larger of the two powers over its whole length (the start's force times the end's velocity,
@@ -16,15 +16,10 @@
 /* the energy a step may gain, in units of the cloth's energy scale: round-off */
 #define ENERGY_ROUNDOFF 1e-10
 
-static PetscBool PinsMove(Cloth cloth)
-{
-  return (PetscBool)(cloth->layout.npinned_global && (cloth->pins.velocity[0] || cloth->pins.velocity[1] || cloth->pins.velocity[2]));
-}
-
 /* Whether anything in the scene does such work */
 static PetscBool WorkDone(Cloth cloth)
 {
-  PetscBool active = PinsMove(cloth);
+  PetscBool active = ClothPinsMove(cloth);
 
   for (ClothEffect e = cloth->effects; e; e = e->next) active = (PetscBool)(active || (e->addforces && !e->energy));
   return active;
@@ -34,7 +29,7 @@ static PetscBool WorkDone(Cloth cloth)
 static PetscErrorCode Power(Cloth cloth, Vec X, Vec V, PetscReal *power)
 {
   struct _ClothBlowup *b    = cloth->blowup;
-  const PetscBool      pins = PinsMove(cloth);
+  const PetscBool      pins = ClothPinsMove(cloth);
   Vec                  Xl, Vl;
   const PetscScalar   *x, *v, *F;
   PetscReal           *f, local = 0;
