@@ -11,12 +11,15 @@ from pathlib import Path
 import h5py
 
 import hycloth
+from hycloth.intersections import frames_with_crossings
 from hycloth import runs
 
 REPO = Path(__file__).resolve().parent.parent
 PYTHON = runs.PYTHON
 # the paper's scenes first, then ours; the default scene is meshes/hanging.yaml
-ORDER = ["pendulum", "drape_25x9", "drape_32x32", "flag", "tablecloth", "flag_hem", "sphere_drape", "hanging"]
+ORDER = ["pendulum", "drape_25x9", "drape_32x32", "flag", "tablecloth", "flag_hem", "sphere_drape", "hanging", "fold", "twist"]
+# the self-collision test scenes (issue 18): drawn at the frame where most faces cross, as the exact check finds them
+SELF_SCENES = ("fold", "twist")
 
 
 def describe(scene):
@@ -49,7 +52,17 @@ def main():
         wall = time.perf_counter() - start
         coloring = "implicit" if scene.stem in ("flag", "pendulum", "flag_hem") else "strain"
         png = images / f"{scene.stem}.png"
-        subprocess.run([str(PYTHON), "-m", "hycloth", "render", str(out), "-o", str(png), "--size", "800x600", "--color", coloring],
+        step, crossing = [], ""
+        if scene.stem in SELF_SCENES:
+            with hycloth.open(out) as run:
+                found, frames = frames_with_crossings(run), len(run.steps)
+            if found:
+                worst = max(found, key=found.get)
+                step = ["--step", str(worst)]
+                crossing = (f" Without self-collision (this run) the exact check (`hycloth.intersections`) finds crossing faces in {len(found)} of the "
+                            f"{frames} frames, the first at step {min(found)} ({found[min(found)]} pairs of faces); the picture is step {worst}, "
+                            f"where {found[worst]} pairs cross.")
+        subprocess.run([str(PYTHON), "-m", "hycloth", "render", str(out), "-o", str(png), "--size", "800x600", "--color", coloring] + step,
                        check=True, stdout=subprocess.DEVNULL)
         with hycloth.open(out) as run:
             effects = run.options.get("hc_effects", "gravity")  # the options as the run read them
@@ -62,7 +75,7 @@ def main():
                    f"Implicit particles: {100 * s['implicit_particles'].mean() / free:.1f}% on average "
                    f"(from {100 * s['implicit_particles'].min() / free:.1f}% to {100 * s['implicit_particles'].max() / free:.1f}%), "
                    f"in {s['subregions'].mean():.2f} subregions on average (at most {s['subregions'].max()}); "
-                   f"KSP iterations {s['ksp_iterations'].mean():.1f} on average, {s['ksp_iterations'].max()} at most.")
+                   f"KSP iterations {s['ksp_iterations'].mean():.1f} on average, {s['ksp_iterations'].max()} at most." + crossing)
         text += [f"## {scene.stem}", "", describe(scene), "", "```", f"build/hycloth -options_file_yaml meshes/{scene.name}", "```", "",
                  row, "", f"![{scene.stem}](images/{scene.stem}.png)" + (" (implicit red, explicit blue)" if coloring == "implicit" else ""), ""]
         print(f"{scene.stem}: {wall:.1f} s", flush=True)

@@ -89,7 +89,7 @@ typedef struct {
   PetscBool  known;
   PetscReal  point[3], axis[3]; /* at t = 0; the point moves at -hc_pin_velocity */
   PetscReal  radius;            /* the largest pin's distance from the axis */
-  PetscReal *target;            /* 3 per owned particle: where a pin is at the step's end */
+  PetscReal *target;            /* 6 per owned particle: where a pin is at the step's end, and its velocity (the chord) */
   PetscInt   ntarget;
 } ClothPinTwist;
 

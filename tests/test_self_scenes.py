@@ -41,11 +41,25 @@ def twist_axis(x0):
     return 0.5 * (g0 + g1), (g1 - g0) / np.linalg.norm(g1 - g0)
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
-def test_twisted_pins_follow_their_circles(tmp_path, ranks):
-    rate, dt = 3.0, 1e-3
-    run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_pin_twist_rate", rate, "-hc_steps", 2000,
-                 "-hc_output_every", 100, "-hc_output", "t.h5"], ranks, tmp_path)
+# every integrator's step, and -hc_adapt_tol's substeps (the pins' points at the substeps' ends)
+CIRCLE_RUNS = {
+    "hybrid": ([], 2000, 1e-3),
+    "hybrid-adapt": (["-hc_adapt_tol", 1e-4], 400, 1e-3),
+    "implicit": (["-hc_integrator", "implicit"], 400, 1e-3),
+    "explicit": (["-hc_integrator", "explicit", "-hc_dt", 2e-4], 2000, 2e-4),
+    "rk4": (["-hc_integrator", "rk4", "-hc_dt", 2e-4], 2000, 2e-4),
+    "bdf2": (["-hc_integrator", "bdf2"], 400, 1e-3),
+    "moving": (["-hc_pin_velocity", "0.1,0,-0.2"], 400, 1e-3),  # the axis moves with the pins
+}
+
+
+@pytest.mark.parametrize("ranks,how", [(1, "hybrid"), (2, "hybrid")] + [(1, how) for how in CIRCLE_RUNS if how != "hybrid"])
+def test_twisted_pins_follow_their_circles(tmp_path, ranks, how):
+    rate = 3.0
+    extra, steps, dt = CIRCLE_RUNS[how]
+    u = np.array([float(c) for c in extra[1].split(",")]) if how == "moving" else np.zeros(3)
+    run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_pin_twist_rate", rate, "-hc_steps", steps,
+                 "-hc_output_every", steps // 20] + extra + ["-hc_output", "t.h5"], ranks, tmp_path)
     with hycloth.open(tmp_path / "t.h5") as run:
         pins = run.mesh.pinned
         x0 = run.positions(0)[pins]
@@ -56,7 +70,7 @@ def test_twisted_pins_follow_their_circles(tmp_path, ranks):
         assert radius0.min() > 0.01
         for step in run.steps[1:]:
             t = run.time(step)
-            x = run.positions(step)[pins]
+            x = run.positions(step)[pins] - u * t
             along = (x - point) @ axis
             r = x - point - np.outer(along, axis)
             np.testing.assert_allclose(along, along0, rtol=0, atol=1e-12)
@@ -65,16 +79,18 @@ def test_twisted_pins_follow_their_circles(tmp_path, ranks):
             expected = np.sign(along0) * rate * t
             off = np.angle(np.exp(1j * (angle - expected)))  # the difference, wrapped
             assert np.abs(off).max() < 1e-10, (step, np.abs(off).max())
-            # the velocity is the chord of the step: 2 r sin(rate h / 2) / h long
-            speed = np.linalg.norm(run.velocities(step)[pins], axis=1)
-            np.testing.assert_allclose(speed, 2 * radius0 * np.sin(rate * dt / 2) / dt, rtol=1e-9)
+            # the velocity is the chord of the step (of the last substep with -hc_adapt_tol): 2 r sin(rate h / 2) / h long
+            if "-hc_adapt_tol" not in extra:
+                speed = np.linalg.norm(run.velocities(step)[pins] - u, axis=1)
+                np.testing.assert_allclose(speed, 2 * radius0 * np.sin(rate * dt / 2) / dt, rtol=1e-9)
 
 
-def test_twisted_run_resumes_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_twisted_run_resumes_bit_for_bit(tmp_path, ranks):
     args = ["-options_file_yaml", SCENES["twist"], "-hc_output_every", 20]
-    run_hycloth(args + ["-hc_steps", 100, "-hc_output", "full.h5"], 1, tmp_path)
-    run_hycloth(args + ["-hc_steps", 40, "-hc_output", "part.h5", "-hc_checkpoint", "ck.h5"], 1, tmp_path)
-    run_hycloth(args + ["-hc_steps", 100, "-hc_output", "part.h5", "-hc_restart", "ck.h5"], 1, tmp_path)
+    run_hycloth(args + ["-hc_steps", 100, "-hc_output", "full.h5"], ranks, tmp_path)
+    run_hycloth(args + ["-hc_steps", 40, "-hc_output", "part.h5", "-hc_checkpoint", "ck.h5"], ranks, tmp_path)
+    run_hycloth(args + ["-hc_steps", 100, "-hc_output", "part.h5", "-hc_restart", "ck.h5"], ranks, tmp_path)
     with h5py.File(tmp_path / "full.h5", "r") as a, h5py.File(tmp_path / "part.h5", "r") as b:
         assert sorted(a["steps"]) == sorted(b["steps"])
         for name in a["steps"]:
@@ -100,6 +116,7 @@ def test_pins_work_is_counted(tmp_path):
     (["-hc_pins", "top_left"], "-hc_pin_motion twist needs pins at two ends"),
     (["-hc_pin_motion", "spin"], "-hc_pin_motion must be one of linear, twist"),
     (["-hc_pin_twist_rate", "nan"], "-hc_pin_twist_rate must be a finite number"),
+    (["-hc_pin_motion", "linear"], "-hc_pin_twist_rate 3.14159 turns the pins of -hc_pin_motion twist only"),
 ])
 def test_bad_twists_are_refused_by_name(tmp_path, args, message):
     result = run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_steps", 2] + args, 1, tmp_path, check=False)

@@ -200,7 +200,10 @@ static PetscErrorCode PinsSetFromOptions(PetscOptionItems *PetscOptionsObject, C
   cloth->pins.motion = (ClothPinMotion)motion;
   PetscCall(ClothOptionsReal(PetscOptionsObject, comm, "-hc_pin_twist_rate",
                              "Angular speed of each end's pins about the axis with -hc_pin_motion twist (rad/s)", CLOTH_UNCHECKED, &cloth->pins.twist_rate,
-                             NULL));
+                             &set));
+  PetscCall(ClothOptionsRequire((PetscBool)(!set || cloth->pins.motion == CLOTH_PIN_TWIST),
+                                "-hc_pin_twist_rate %g turns the pins of -hc_pin_motion twist only, not of -hc_pin_motion linear",
+                                (double)cloth->pins.twist_rate));
   PetscCall(ClothOptionsRequire((PetscBool)!PetscIsInfOrNanReal(cloth->pins.twist_rate), "-hc_pin_twist_rate must be a finite number (rad/s), not %g",
                                 (double)cloth->pins.twist_rate));
   PetscCall(ClothOptionsIntArray(PetscOptionsObject, "-hc_pin_indices", "Pinned particles by input index", pins, &npin, &set));

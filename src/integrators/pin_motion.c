@@ -7,16 +7,18 @@
    centroid lies on the axis, so the axis found from the initial pins at set-up is the axis of every
    later state too.
 
-   A pinned particle follows the exact circle: before a (sub)step its velocity is set to the chord
-   to its point at the step's end, (x(t + h) - x(t)) / h, so every integrator's pinned update
-   x += h v lands there and the forces inside the step see the pin where it will be; after the step
-   its position is set to that point exactly (the integrators' x + h v differs by round-off), so the
-   radius is kept to round-off over any number of steps. The velocity it carries is that chord: the
-   velocity that moves it from the last point to this one, as x_{n+1} = x_n + h v_{n+1} of the free
-   particles; its length 2 r sin(rate h / 2) / h is the same in every step of one h, so the pins'
-   kinetic energy does not jump between steps. The pins' work (-F . v, work.c) is counted with that
-   velocity. A restart resumes from the checkpoint's positions and time, so the motion goes on as if
-   never stopped. */
+   A pinned particle follows the exact circle: before a (sub)step of h its velocity is set to the
+   chord to its point at the step's end, (x(t + h) - x(t)) / h, x(t + h) its position turned by
+   +-rate h about the axis (and moved by -hc_pin_velocity h), so every integrator's pinned update
+   x += h v lands there and the forces inside the step see the pin where it will be. After the
+   step its position is set to that point exactly (x + h v differs by round-off, bdf2's pinned
+   update by more) and its velocity to the chord, so the radius is kept to round-off over any
+   number of steps and the angle is rate t to round-off. The chord is the velocity that moves the
+   pin from the last point to this one, as x_{n+1} = x_n + h v_{n+1} of the free particles; its
+   length 2 r sin(rate h / 2) / h is the same in every step of one h, so the pins' kinetic energy
+   does not jump between steps, and the initial state carries the first step's. The pins' work
+   (-F . v, work.c) is counted with it. The step depends on the state and the time only, so a
+   restart from a checkpoint goes on as if never stopped. */
 #include "integrators.h"
 #include "parallel/parallel.h"
 
@@ -139,24 +141,25 @@ PetscReal ClothPinsSpeed(Cloth cloth)
 */
 PetscErrorCode ClothPinMotionBegin(Cloth cloth, PetscReal t, PetscReal h)
 {
-  ClothPinTwist   *tw = &cloth->pins.twist;
-  const PetscReal *u  = cloth->pins.velocity;
-  PetscReal        c0[3], c1[3];
-  PetscScalar     *x, *v;
+  ClothPinTwist     *tw = &cloth->pins.twist;
+  const PetscReal   *u  = cloth->pins.velocity;
+  PetscReal          c0[3], c1[3];
+  const PetscScalar *x;
+  PetscScalar       *v;
 
   PetscFunctionBegin;
   if (cloth->pins.motion != CLOTH_PIN_TWIST) PetscFunctionReturn(0);
   PetscCall(ClothPinMotionSetUp(cloth));
   if (tw->ntarget < cloth->nlocal) {
     PetscCall(PetscFree(tw->target));
-    PetscCall(PetscMalloc1(3 * cloth->nlocal, &tw->target));
+    PetscCall(PetscMalloc1(6 * cloth->nlocal, &tw->target));
     tw->ntarget = cloth->nlocal;
   }
   for (PetscInt c = 0; c < 3; c++) {
     c0[c] = tw->point[c] + u[c] * t;
     c1[c] = tw->point[c] + u[c] * (t + h);
   }
-  PetscCall(VecGetArrayRead(cloth->X, (const PetscScalar **)&x));
+  PetscCall(VecGetArrayRead(cloth->X, &x));
   PetscCall(VecGetArray(cloth->V, &v));
   for (PetscInt l = 0; l < cloth->nlocal; l++) {
     PetscReal r[3], turned[3], along = 0;
@@ -166,29 +169,38 @@ PetscErrorCode ClothPinMotionBegin(Cloth cloth, PetscReal t, PetscReal h)
     for (PetscInt c = 0; c < 3; c++) along += r[c] * tw->axis[c];
     Rotate(tw->axis, (along >= 0 ? 1 : -1) * cloth->pins.twist_rate * h, r, turned);
     for (PetscInt c = 0; c < 3; c++) {
-      tw->target[3 * l + c] = c1[c] + turned[c];
-      v[3 * l + c]          = (tw->target[3 * l + c] - PetscRealPart(x[3 * l + c])) / h;
+      tw->target[6 * l + c]     = c1[c] + turned[c];
+      tw->target[6 * l + 3 + c] = (tw->target[6 * l + c] - PetscRealPart(x[3 * l + c])) / h;
+      v[3 * l + c]              = tw->target[6 * l + 3 + c];
     }
   }
   PetscCall(VecRestoreArray(cloth->V, &v));
-  PetscCall(VecRestoreArrayRead(cloth->X, (const PetscScalar **)&x));
+  PetscCall(VecRestoreArrayRead(cloth->X, &x));
   PetscCall(ClothGhostUpdate(cloth, cloth->V));
   PetscFunctionReturn(0);
 }
 
 /*
-  ClothPinMotionEnd - after the (sub)step: each twisted pin exactly at its point (the caller updates X's ghosts)
+  ClothPinMotionEnd - after the (sub)step: each twisted pin exactly at its point, with the chord's
+  velocity (bdf2.c's pinned velocity is its extrapolation a v - b v_prev, not the chord); the
+  caller updates X's ghosts
 */
 PetscErrorCode ClothPinMotionEnd(Cloth cloth)
 {
-  PetscScalar *x;
+  PetscScalar *x, *v;
 
   PetscFunctionBegin;
   if (cloth->pins.motion != CLOTH_PIN_TWIST) PetscFunctionReturn(0);
   PetscCall(VecGetArray(cloth->X, &x));
+  PetscCall(VecGetArray(cloth->V, &v));
   for (PetscInt l = 0; l < cloth->nlocal; l++)
     if (cloth->pinned[l])
-      for (PetscInt c = 0; c < 3; c++) x[3 * l + c] = cloth->pins.twist.target[3 * l + c];
+      for (PetscInt c = 0; c < 3; c++) {
+        x[3 * l + c] = cloth->pins.twist.target[6 * l + c];
+        v[3 * l + c] = cloth->pins.twist.target[6 * l + 3 + c];
+      }
+  PetscCall(VecRestoreArray(cloth->V, &v));
   PetscCall(VecRestoreArray(cloth->X, &x));
+  PetscCall(ClothGhostUpdate(cloth, cloth->V));
   PetscFunctionReturn(0);
 }
