@@ -16,3 +16,5 @@ hycloth_test(oscillator)
 hycloth_test(prealloc)
 hycloth_test(mcsor)
 hycloth_test(faces)
+# the self-collision broad phase is internal too
+hycloth_test(hash ${PROJECT_SOURCE_DIR}/src/self/hash.c)
