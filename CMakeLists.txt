@@ -25,7 +25,7 @@ find_library(METIS_LIBRARY metis REQUIRED)
 # one folder per part of the design (docs/method.md, "Where things live")
 file(GLOB HYCLOTH_SOURCES CONFIGURE_DEPENDS
   src/options.c src/cloth/*.c src/model/*.c src/parallel/*.c src/effects/*.c src/split/*.c
-  src/contact/*.c src/system/*.c src/integrators/*.c src/io/*.c)
+  src/contact/*.c src/system/*.c src/integrators/*.c src/io/*.c src/self/*.c)
 add_library(hycloth SHARED ${HYCLOTH_SOURCES})
 target_include_directories(hycloth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src PRIVATE ${METIS_INCLUDE_DIR})
 target_link_libraries(hycloth PUBLIC PkgConfig::PETSC MPI::MPI_C PRIVATE PkgConfig::HDF5 PkgConfig::YAML PkgConfig::ZLIB ${METIS_LIBRARY} m)

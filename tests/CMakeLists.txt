@@ -16,3 +16,5 @@ hycloth_test(oscillator)
 hycloth_test(prealloc)
 hycloth_test(mcsor)
 hycloth_test(faces)
+# the self-collision kernels are internal too
+hycloth_test(ccd ${PROJECT_SOURCE_DIR}/src/self/ccd.c)
