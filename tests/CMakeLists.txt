@@ -18,3 +18,5 @@ hycloth_test(mcsor)
 hycloth_test(faces)
 # the self-collision broad phase is internal too
 hycloth_test(hash ${PROJECT_SOURCE_DIR}/src/self/hash.c)
+# the self-collision kernels are internal too
+hycloth_test(ccd ${PROJECT_SOURCE_DIR}/src/self/ccd.c)
