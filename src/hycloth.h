@@ -67,6 +67,9 @@ typedef struct {
   PetscInt           substeps;             /* -hc_adapt_tol: the accepted substeps of this step (1 without it) */
   PetscInt           rejected_substeps;    /* -hc_adapt_tol: those rejected and retried smaller */
   PetscInt           integrator_fallbacks; /* substeps the integrator took again by a safer method: bdf2's that gained energy, as backward Euler */
+  PetscInt           self_contacts;        /* -hc_effects self: pairs of the cloth closer than -hc_self_thickness that were pushed apart */
+  PetscInt           self_impacts;         /* -hc_effects self: pairs whose motion the continuous check found colliding and stopped */
+  PetscInt           self_frozen;          /* -hc_effects self: particles the fail-safe kept where the step started */
   PetscReal          dt_min, dt_max;       /* the accepted substeps' smallest and largest size (s) */
   PetscReal          error_estimate;       /* -hc_adapt_tol: the largest estimated local error of its substeps, over the cloth's size (0: none) */
   PetscReal          wall_seconds;         /* wall time of this step */

@@ -136,7 +136,8 @@ def test_stats_table(small_run):
               "ksp_iterations", "ksp_residual", "ksp_reason", "newton_iterations", "newton_residual", "contacts", "ksp_fallbacks", "wall_seconds",
               "solver", "solver_estimate", "implicit_rows_min", "implicit_rows_max", "rebalance_seconds",
               "subregions_rank_min", "subregions_rank_max", "stiff_subregions", "external_work",
-              "substeps", "rejected_substeps", "integrator_fallbacks", "dt_min", "dt_max", "error_estimate"]
+              "substeps", "rejected_substeps", "integrator_fallbacks", "dt_min", "dt_max", "error_estimate",
+              "self_contacts", "self_impacts", "self_frozen"]
     with h5py.File(out, "r") as f:
         stats = f["stats"][()]
     assert list(stats.dtype.names) == fields

@@ -1,4 +1,4 @@
-"""The self-collision scenes (issue 18), meshes/fold.yaml and meshes/twist.yaml: run without the
+"""The self-collision scenes (issue 18), meshes/fold.yaml and meshes/twist.yaml: run without their
 self effect, at 1 and 2 ranks, the exact check (hycloth.intersections) finds crossing faces in
 some frame of each, so a test that they have none with the effect can fail; the twist's pins
 follow their circles (radius and place along the axis kept to round-off, angle = rate t); a
@@ -14,13 +14,15 @@ from hycloth.intersections import frames_with_crossings
 from conftest import REPO, run_hycloth
 
 SCENES = {name: REPO / "meshes" / f"{name}.yaml" for name in ("fold", "twist")}
+# the scenes name self-collision; these runs leave it out
+WITHOUT_SELF = {"fold": "gravity,box", "twist": "gravity,drag"}
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
 @pytest.mark.parametrize("name", sorted(SCENES))
 def test_scene_crosses_itself_without_self_collision(tmp_path, name, ranks):
     out = tmp_path / f"{name}.h5"
-    run_hycloth(["-options_file_yaml", SCENES[name], "-hc_output", out], ranks, tmp_path)
+    run_hycloth(["-options_file_yaml", SCENES[name], "-hc_effects", WITHOUT_SELF[name], "-hc_output", out], ranks, tmp_path)
     with hycloth.open(out) as run:
         assert run.complete and run.steps[-1] == run.requested_steps
         found = frames_with_crossings(run)
@@ -58,7 +60,7 @@ def test_twisted_pins_follow_their_circles(tmp_path, ranks, how):
     rate = 3.0
     extra, steps, dt = CIRCLE_RUNS[how]
     u = np.array([float(c) for c in extra[1].split(",")]) if how == "moving" else np.zeros(3)
-    run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_pin_twist_rate", rate, "-hc_steps", steps,
+    run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_effects", WITHOUT_SELF["twist"], "-hc_pin_twist_rate", rate, "-hc_steps", steps,
                  "-hc_output_every", steps // 20] + extra + ["-hc_output", "t.h5"], ranks, tmp_path)
     with hycloth.open(tmp_path / "t.h5") as run:
         pins = run.mesh.pinned
@@ -87,7 +89,7 @@ def test_twisted_pins_follow_their_circles(tmp_path, ranks, how):
 
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_twisted_run_resumes_bit_for_bit(tmp_path, ranks):
-    args = ["-options_file_yaml", SCENES["twist"], "-hc_output_every", 20]
+    args = ["-options_file_yaml", SCENES["twist"], "-hc_output_every", 20]  # with self-collision, which keeps nothing between steps
     run_hycloth(args + ["-hc_steps", 100, "-hc_output", "full.h5"], ranks, tmp_path)
     run_hycloth(args + ["-hc_steps", 40, "-hc_output", "part.h5", "-hc_checkpoint", "ck.h5"], ranks, tmp_path)
     run_hycloth(args + ["-hc_steps", 100, "-hc_output", "part.h5", "-hc_restart", "ck.h5"], ranks, tmp_path)
@@ -101,7 +103,8 @@ def test_twisted_run_resumes_bit_for_bit(tmp_path, ranks):
 def test_pins_work_is_counted(tmp_path):
     """The twisting pins do work on the cloth; the run's energy stays within it (damping only
     takes energy away), and without the work it would not."""
-    run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_steps", 1000, "-hc_output_every", 100, "-hc_output", "w.h5"], 1, tmp_path)
+    run_hycloth(["-options_file_yaml", SCENES["twist"], "-hc_effects", WITHOUT_SELF["twist"], "-hc_steps", 1000, "-hc_output_every", 100,
+                 "-hc_output", "w.h5"], 1, tmp_path)
     with hycloth.open(tmp_path / "w.h5") as run:
         stats = run.stats
         e0 = sum(run.initial_energies)

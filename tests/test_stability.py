@@ -39,7 +39,7 @@ import h5py
 import hycloth
 import numpy as np
 import pytest
-from hycloth import runs, stability
+from hycloth import intersections, runs, stability
 
 from conftest import TIMEOUT, petsc_error_message
 
@@ -197,6 +197,23 @@ def comes_to_rest(m):
     return failures
 
 
+# a free cloth dropped across a bar (a box 10 cm wide: the bar of meshes/fold.yaml is 2 cm, which a
+# step of 1/30 s falls through) with self-collision: its halves swing under the bar onto each other
+SELF_BAR = ((0.45, -0.25, -0.1), (0.55, 1.25, 0.0))
+SELF_FOLD = ["-hc_nx", 16, "-hc_ny", 16, "-hc_orientation", "horizontal", "-hc_origin", "0,0,0.1", "-hc_pins", "none",
+             "-hc_ks", 50, "-hc_kc", 500, "-hc_kshear", 5, "-hc_kbend", 0.05, "-hc_kd", 0.001, "-hc_effects", "gravity,box,self",
+             "-hc_box_min", ",".join(map(str, SELF_BAR[0])), "-hc_box_max", ",".join(map(str, SELF_BAR[1])), "-hc_box_friction", 0.9]
+
+
+def no_faces_cross(m):
+    """No two faces sharing no corner cross in any output frame (the exact check of hycloth.intersections)."""
+    faces = m.data["mesh"]["faces"]
+    pairs = intersections.candidate_pairs(intersections.triangles(faces)[0])
+    crossing = {k: len(intersections.crossings(x, faces, pairs)) for k, _, x, _ in m.frames}
+    crossing = {k: n for k, n in crossing.items() if n}
+    return [f"faces cross at steps {crossing}"] if crossing else []
+
+
 CASES = [
     *[Case(f"stiff_{factor:.0e}".replace("e+0", "e"), f"The 10x10 drape (hanging from its top corners) with every stiffness {factor:.0e} times the default (k_s = {25 * factor:.3g} N/m), 2 s at h = 1/30 s.".replace("e+0", "e"),
            "stable; strain <= 1.01 (the default drape reaches 1.34; a cloth 100 times stiffer or more stretches 100 times less).",
@@ -272,6 +289,14 @@ CASES = [
          ["-hc_nx", 10, "-hc_ny", 10, "-hc_dt", H, "-hc_steps", 18, "-hc_output_every", 1] + BOX,
          {"implicit": "stable", "hybrid": "stable", "implicit-paper": "blow-up", "hybrid-paper": "blow-up", "implicit-project": "blow-up"},
          strain="energy", clearance=box_and_floor),
+    Case("self_fold_h30", "A free 16x16 cloth dropped across a bar 10 cm wide (a box) with self-collision (-hc_effects gravity,box,self), 3 s at h = 1/30 s: its halves swing down under the bar onto each other (without the effect they pass through each other from step 13).",
+         "stable; no particle inside the bar; no two faces sharing no corner cross in any frame (the exact check); strain within the energy bound.",
+         SELF_FOLD + ["-hc_dt", H, "-hc_steps", 90, "-hc_output_every", 1], {"implicit": "stable", "hybrid": "stable"},
+         strain="energy", clearance=box_clearance(*SELF_BAR, 0.005), extra=no_faces_cross),
+    Case("self_fold_h1e-3", "The same fold at h = 1e-3 s, 1.5 s.",
+         "stable; no particle inside the bar; no two faces sharing no corner cross in any output frame; strain within the energy bound.",
+         SELF_FOLD + ["-hc_dt", 1e-3, "-hc_steps", 1500, "-hc_output_every", 10], {"implicit": "stable", "hybrid": "stable"},
+         strain="energy", clearance=box_clearance(*SELF_BAR, 0.005), extra=no_faces_cross),
     Case("long_rest", "An 8x8 damped drape (k_s 200, k_c 2000, k_d 0.05) hanging from its corners for 10,000 steps of 1/30 s (333 s).",
          "stable; strain <= 2; from step 5000 to 10000 the energy never rises by more than 1e-10 S, no particle moves more than 1e-9 m, and the kinetic energy ends below 1e-12 S.",
          ["-hc_nx", 8, "-hc_ny", 8, "-hc_ks", 200, "-hc_kc", 2000, "-hc_kd", 0.05, "-hc_dt", H, "-hc_steps", 10000, "-hc_output_every", 1000],

@@ -74,6 +74,9 @@ cdef extern from "hycloth.h" nogil:
         PetscInt  substeps
         PetscInt  rejected_substeps
         PetscInt  integrator_fallbacks
+        PetscInt  self_contacts
+        PetscInt  self_impacts
+        PetscInt  self_frozen
         PetscReal dt_min
         PetscReal dt_max
         PetscReal error_estimate

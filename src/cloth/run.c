@@ -77,6 +77,9 @@ PetscErrorCode ClothStep(Cloth cloth)
     cloth->stats.substeps             = report.substeps;
     cloth->stats.rejected_substeps    = report.rejected_substeps;
     cloth->stats.integrator_fallbacks = report.integrator_fallbacks;
+    cloth->stats.self_contacts        = report.self_contacts;
+    cloth->stats.self_impacts         = report.self_impacts;
+    cloth->stats.self_frozen          = report.self_frozen;
     cloth->stats.dt_min               = report.dt_min;
     cloth->stats.dt_max               = report.dt_max;
     cloth->stats.error_estimate       = report.error_estimate;

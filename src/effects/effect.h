@@ -36,6 +36,11 @@ struct _ClothEffect {
   PetscErrorCode (*shape)(ClothEffect, ClothShape *);
   /* this rank's share of the effect's potential energy (NULL: none) */
   PetscErrorCode (*energy)(ClothEffect, Cloth, const PetscReal *, PetscReal *);
+  /* an effect that corrects the step's motion (self-collision): stepbegin keeps what it needs of
+     the start state, stepend corrects the end state after the update and the colliders'
+     projection, and says what it did in the report (NULL: neither) */
+  PetscErrorCode (*stepbegin)(ClothEffect, Cloth);
+  PetscErrorCode (*stepend)(ClothEffect, Cloth, ClothStepReport *);
   PetscErrorCode (*destroy)(ClothEffect); /* NULL: ctx is freed */
   ClothEffect next;
 };
@@ -46,6 +51,7 @@ PETSC_INTERN PetscErrorCode ClothEffectCreate_Wind(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Plane(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Sphere(Cloth, ClothEffect);
 PETSC_INTERN PetscErrorCode ClothEffectCreate_Box(Cloth, ClothEffect);
+PETSC_INTERN PetscErrorCode ClothEffectCreate_Self(Cloth, ClothEffect);
 
 /* the caller's forces (user.c) */
 PETSC_INTERN PetscErrorCode ClothEffectsAddUserForce(Cloth, ClothForceFunction, void *, PetscErrorCode (*)(void **));
@@ -59,6 +65,8 @@ PETSC_INTERN PetscErrorCode ClothEffectsAddWorkForces(Cloth, const PetscReal *, 
 PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth, const ClothContactKind *);
+PETSC_INTERN PetscErrorCode ClothEffectsStepBegin(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsStepEnd(Cloth, ClothStepReport *);
 PETSC_INTERN PetscErrorCode ClothEffectsHaveColliders(Cloth, PetscBool *);
 PETSC_INTERN void           ClothEffectsClearance(Cloth, const PetscReal[3], PetscReal *, PetscReal[3], PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsTestJacobian(Cloth);

@@ -11,6 +11,7 @@ static const struct {
   {"plane",   ClothEffectCreate_Plane  },
   {"sphere",  ClothEffectCreate_Sphere },
   {"box",     ClothEffectCreate_Box    },
+  {"self",    ClothEffectCreate_Self   },
 };
 
 /* The k-th registered effect's name, NULL past the last: each effect's options start with hc_NAME */
@@ -240,6 +241,27 @@ PetscErrorCode ClothEffectsConstrain(Cloth cloth, const ClothContactKind *held)
   }
   PetscCall(VecRestoreArray(cloth->V, &v));
   PetscCall(VecRestoreArray(cloth->X, &x));
+  PetscFunctionReturn(0);
+}
+
+/* At a substep's start and after its update: the effects that correct the step's motion */
+PetscErrorCode ClothEffectsStepBegin(Cloth cloth)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next)
+    if (e->stepbegin) PetscCall(e->stepbegin(e, cloth));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode ClothEffectsStepEnd(Cloth cloth, ClothStepReport *report)
+{
+  PetscFunctionBegin;
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    if (!e->stepend) continue;
+    PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
+    PetscCall(e->stepend(e, cloth, report));
+    PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
+  }
   PetscFunctionReturn(0);
 }
 

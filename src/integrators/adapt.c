@@ -161,9 +161,11 @@ static PetscErrorCode Substep(Cloth cloth, PetscReal t, PetscReal h, PetscReal t
   cloth->dt   = h;
   PetscCall(ClothPinMotionBegin(cloth, t, h)); /* -hc_pin_motion twist: the pins' velocities to their points at t + h */
   PetscCall(ClothWorkBegin(cloth));            /* what wind, drag and moving pins do is counted (work.c) */
+  PetscCall(ClothEffectsStepBegin(cloth));     /* self-collision keeps the start */
   PetscCall(cloth->ops->step(cloth, report));
   PetscCall(ClothEffectsConstrain(cloth, ClothContactHeld(cloth)));
   PetscCall(ClothPinMotionEnd(cloth));
+  PetscCall(ClothEffectsStepEnd(cloth, report)); /* self-collision corrects the motion from the start */
   cloth->time = t_end;
   PetscCall(ClothGhostUpdate(cloth, cloth->X));
   PetscCall(ClothComputeEnergies(cloth, &report->energies[0], &report->energies[1]));
@@ -213,7 +215,9 @@ static void Accumulate(ClothStepReport *step, const ClothStepReport *sub, PetscB
 {
   const PetscInt its = step->ksp_iterations + sub->ksp_iterations, newton = step->newton_iterations + sub->newton_iterations,
                  fallbacks = step->ksp_fallbacks + sub->ksp_fallbacks, substeps = step->substeps, rejected = step->rejected_substeps,
-                 integrator = step->integrator_fallbacks + (accepted ? sub->integrator_fallbacks : 0);
+                 integrator = step->integrator_fallbacks + (accepted ? sub->integrator_fallbacks : 0),
+                 self[3]    = {step->self_contacts + (accepted ? sub->self_contacts : 0), step->self_impacts + (accepted ? sub->self_impacts : 0),
+                               step->self_frozen + (accepted ? sub->self_frozen : 0)};
   const PetscReal dt_min = step->dt_min, dt_max = step->dt_max, err = step->error_estimate;
 
   if (accepted) *step = *sub;
@@ -223,6 +227,9 @@ static void Accumulate(ClothStepReport *step, const ClothStepReport *sub, PetscB
   step->substeps             = substeps;
   step->rejected_substeps    = rejected;
   step->integrator_fallbacks = integrator;
+  step->self_contacts        = self[0]; /* summed over the accepted substeps */
+  step->self_impacts         = self[1];
+  step->self_frozen          = self[2];
   step->dt_min               = dt_min;
   step->dt_max               = dt_max;
   step->error_estimate       = err;

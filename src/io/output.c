@@ -30,7 +30,7 @@ typedef struct {
   double rebalance_seconds;
   int    subregions_rank_min, subregions_rank_max, stiff_subregions;
   double external_work;
-  int    substeps, rejected_substeps, integrator_fallbacks;
+  int    substeps, rejected_substeps, integrator_fallbacks, self_contacts, self_impacts, self_frozen;
   double dt_min, dt_max, error_estimate;
 } StatsRow;
 
@@ -172,6 +172,9 @@ static hid_t StatsType(void)
   STATS_FIELD(dt_min, H5T_NATIVE_DOUBLE);
   STATS_FIELD(dt_max, H5T_NATIVE_DOUBLE);
   STATS_FIELD(error_estimate, H5T_NATIVE_DOUBLE);
+  STATS_FIELD(self_contacts, H5T_NATIVE_INT);
+  STATS_FIELD(self_impacts, H5T_NATIVE_INT);
+  STATS_FIELD(self_frozen, H5T_NATIVE_INT);
 #undef STATS_FIELD
   return type;
 }
@@ -564,6 +567,9 @@ PetscErrorCode ClothOutputStats(Cloth cloth)
   row->dt_min               = s->dt_min;
   row->dt_max               = s->dt_max;
   row->error_estimate       = s->error_estimate;
+  row->self_contacts        = (int)s->self_contacts;
+  row->self_impacts         = (int)s->self_impacts;
+  row->self_frozen          = (int)s->self_frozen;
   PetscFunctionReturn(0);
 }
 
