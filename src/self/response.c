@@ -151,10 +151,15 @@ static void SweptBox(const ClothSelf *self, const PetscInt *s, PetscInt n, Petsc
   }
 }
 
-/* The hashes of the triangles' and the edges' swept boxes: cells of the mean edge's box and the reach */
-static PetscErrorCode BuildHashes(Cloth cloth, ClothSelf *self)
+/* The broad phase: the pairs this rank owns whose swept boxes come within the reach (the larger of
+   the thickness and eta, so one list serves every stage), from hashes of the triangles' and the
+   edges' swept boxes in cells of the mean edge's box plus twice the reach. A vertex-triangle pair
+   is its vertex's owner's; an edge-edge pair its lower edge's (the edges are in global order). */
+static PetscErrorCode BuildCandidates(Cloth cloth, ClothSelf *self)
 {
-  PetscReal *boxes, cell = 0;
+  const PetscReal reach = PetscMax(self->thickness, self->eta);
+  PetscReal      *boxes, cell = 0;
+  PetscInt        n[2] = {0, 0};
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(self->event_broad, cloth, 0, 0, 0));
@@ -168,19 +173,55 @@ static PetscErrorCode BuildHashes(Cloth cloth, ClothSelf *self)
     for (PetscInt c = 0; c < 3; c++) extent = PetscMax(extent, boxes[6 * e + c + 3] - boxes[6 * e + c]);
     cell += extent;
   }
-  cell = cell / PetscMax(1, self->nedge) + 2 * PetscMax(self->thickness, self->eta);
+  cell = cell / PetscMax(1, self->nedge) + 2 * reach;
   PetscCall(ClothSelfHashBuild(self->edge_hash, self->nedge, boxes, cell));
   for (PetscInt t = 0; t < self->ntri; t++) SweptBox(self, &self->tri[3 * t], 3, 0, &boxes[6 * t]);
   PetscCall(ClothSelfHashBuild(self->tri_hash, self->ntri, boxes, cell));
   PetscCall(PetscFree(boxes));
+  for (PetscInt kind = 0; kind < 2; kind++) {
+    const PetscInt first = kind ? self->nedge : self->nowned;
+
+    for (PetscInt a = 0; a < first; a++) {
+      const PetscInt *ends = &self->edge[2 * a];
+      PetscReal       box[6];
+      PetscInt        m;
+      const PetscInt *items;
+
+      if (kind && !ClothSelfOwnsEdge(self, a)) continue;
+      SweptBox(self, kind ? ends : &a, kind ? 2 : 1, reach, box);
+      PetscCall(ClothSelfHashQuery(kind ? self->edge_hash : self->tri_hash, box, &m, &items));
+      if (n[kind] + m > self->ncandidates[kind]) {
+        PetscInt *grown;
+
+        self->ncandidates[kind] = PetscMax(2 * self->ncandidates[kind], n[kind] + m + 1024);
+        PetscCall(PetscMalloc1(2 * self->ncandidates[kind], &grown));
+        PetscCall(PetscArraycpy(grown, self->candidates[kind], 2 * n[kind]));
+        PetscCall(PetscFree(self->candidates[kind]));
+        self->candidates[kind] = grown;
+      }
+      for (PetscInt k = 0; k < m; k++) {
+        const PetscInt *b = kind ? &self->edge[2 * items[k]] : &self->tri[3 * items[k]];
+        PetscBool       shared;
+
+        if (kind) shared = (PetscBool)(items[k] <= a || ends[0] == b[0] || ends[0] == b[1] || ends[1] == b[0] || ends[1] == b[1]);
+        else shared = (PetscBool)(a == b[0] || a == b[1] || a == b[2]);
+        if (shared) continue;
+        self->candidates[kind][2 * n[kind]]     = a;
+        self->candidates[kind][2 * n[kind] + 1] = items[k];
+        n[kind]++;
+      }
+    }
+  }
+  self->ncandidate[0] = n[0];
+  self->ncandidate[1] = n[1];
   PetscCall(PetscLogEventEnd(self->event_broad, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }
 
-/* Every pair this rank owns through the stage: *found the pairs that needed a response here */
+/* Every candidate pair through the stage: *found the pairs that needed a response here */
 static PetscErrorCode Detect(Cloth cloth, ClothSelf *self, Stage stage, PetscInt *found)
 {
-  const PetscReal reach = stage == STAGE_REPULSION ? self->thickness : self->eta, h = cloth->dt;
+  const PetscReal h = cloth->dt;
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(self->event_narrow, cloth, 0, 0, 0));
@@ -188,38 +229,17 @@ static PetscErrorCode Detect(Cloth cloth, ClothSelf *self, Stage stage, PetscInt
   PetscCall(PetscArrayzero(self->dx, 3 * self->np));
   PetscCall(PetscArrayzero(self->hits, self->np));
   PetscCall(PetscArrayzero(self->frozen, self->np));
-  for (PetscInt v = 0; v < self->nowned; v++) {
-    PetscReal       box[6];
-    PetscInt        n;
-    const PetscInt *items;
+  for (PetscInt k = 0; k < self->ncandidate[0]; k++) {
+    const PetscInt *vt = &self->candidates[0][2 * k], *t = &self->tri[3 * vt[1]];
+    const PetscInt  s[4] = {vt[0], t[0], t[1], t[2]};
 
-    SweptBox(self, &v, 1, reach, box);
-    PetscCall(ClothSelfHashQuery(self->tri_hash, box, &n, &items));
-    for (PetscInt k = 0; k < n; k++) {
-      const PetscInt *t    = &self->tri[3 * items[k]];
-      const PetscInt  s[4] = {v, t[0], t[1], t[2]};
-
-      if (v == t[0] || v == t[1] || v == t[2]) continue;
-      if (Pair(self, stage, h, s, PETSC_TRUE)) (*found)++;
-    }
+    if (Pair(self, stage, h, s, PETSC_TRUE)) (*found)++;
   }
-  for (PetscInt e = 0; e < self->nedge; e++) {
-    const PetscInt *a = &self->edge[2 * e];
-    PetscReal       box[6];
-    PetscInt        n;
-    const PetscInt *items;
+  for (PetscInt k = 0; k < self->ncandidate[1]; k++) {
+    const PetscInt *ef = &self->candidates[1][2 * k], *a = &self->edge[2 * ef[0]], *b = &self->edge[2 * ef[1]];
+    const PetscInt  s[4] = {a[0], a[1], b[0], b[1]};
 
-    if (!ClothSelfOwnsEdge(self, e)) continue;
-    SweptBox(self, a, 2, reach, box);
-    PetscCall(ClothSelfHashQuery(self->edge_hash, box, &n, &items));
-    for (PetscInt k = 0; k < n; k++) {
-      const PetscInt *b    = &self->edge[2 * items[k]];
-      const PetscInt  s[4] = {a[0], a[1], b[0], b[1]};
-
-      /* each pair once: from its lower edge (the edges are in global order) */
-      if (items[k] <= e || a[0] == b[0] || a[0] == b[1] || a[1] == b[0] || a[1] == b[1]) continue;
-      if (Pair(self, stage, h, s, PETSC_FALSE)) (*found)++;
-    }
+    if (Pair(self, stage, h, s, PETSC_FALSE)) (*found)++;
   }
   PetscCall(PetscLogEventEnd(self->event_narrow, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
@@ -299,7 +319,7 @@ static PetscErrorCode Pass(Cloth cloth, ClothSelf *self, Stage stage, PetscInt *
     PetscCall(ClothSelfWorldBuild(cloth, self, self->x0, x1));
     PetscCall(VecRestoreArrayRead(Xl, &x1));
     PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
-    PetscCall(BuildHashes(cloth, self));
+    PetscCall(BuildCandidates(cloth, self));
     self->current = PETSC_TRUE;
   }
   PetscCall(Detect(cloth, self, stage, &found));

@@ -56,7 +56,9 @@ typedef struct {
   PetscBool *frozen;
 
   ClothSelfHash tri_hash, edge_hash;
-  PetscBool     current; /* the world and the hashes are of the current end positions */
+  PetscInt     *candidates[2];                 /* the broad phase's pairs: vertex slot and triangle, 2 each; edge and edge, 2 each */
+  PetscInt      ncandidate[2], ncandidates[2]; /* their counts, and the arrays' capacities */
+  PetscBool     current;                       /* the world and the hashes are of the current end positions */
 
   /* this step's counts (all ranks) */
   PetscInt contacts, impacts, frozen_particles, impact_rounds;

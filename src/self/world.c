@@ -328,6 +328,8 @@ PetscErrorCode ClothSelfWorldDestroy(ClothSelf *self)
   PetscCall(PetscFree(self->ranges));
   PetscCall(PetscFree(self->x0));
   if (self->halo) PetscCall(PetscHMapIDestroy(&self->halo));
+  PetscCall(PetscFree(self->candidates[0]));
+  PetscCall(PetscFree(self->candidates[1]));
   PetscCall(ClothSelfHashDestroy(&self->tri_hash));
   PetscCall(ClothSelfHashDestroy(&self->edge_hash));
   self->ncap[0] = self->ncap[1] = self->ncap[2] = 0;
