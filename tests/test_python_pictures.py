@@ -129,6 +129,41 @@ def test_rank_and_implicit_colourings_with_the_fields(annotated_file, tmp_path, 
     assert hue_share(rgb, 5, 20) > 0.02  # the implicit half
 
 
+def test_layers_colouring_shows_both_halves(run_file, tmp_path, capsys):
+    png = tmp_path / "layers.png"
+    assert cli(capsys, "render", run_file, "-o", png, "--color", "layers", "--size", "640x480")[0] == 0
+    _, rgb = pixels(png)
+    assert covered(rgb) > 0.10
+    assert hue_share(rgb, 195, 215) > 0.02 and hue_share(rgb, 35, 50) > 0.02  # the blue half and the amber half
+    assert hue_share(rgb, 345, 360) + hue_share(rgb, 0, 20) < 1e-4  # and no strain or implicit reds
+
+
+def test_layers_cut_across_the_axis_the_layers_touch():
+    """A 2:1 grid folded across its shorter side: cut there, not across the longest axis, which
+    is the cut of a cloth whose layers do not touch."""
+    from types import SimpleNamespace
+    from hycloth.render import FaceLayers
+
+    nx, ny, h = 9, 5, 0.125  # 1 m by 0.5 m
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    index = (j * nx + i).reshape(ny, nx)
+    rest = np.stack([h * i.ravel(), h * j.ravel(), np.zeros(nx * ny)], axis=1)
+    springs = np.concatenate([np.stack([index[:, :-1].ravel(), index[:, 1:].ravel()], 1),
+                              np.stack([index[:-1].ravel(), index[1:].ravel()], 1)])
+    faces = np.stack([index[:-1, :-1].ravel(), index[:-1, 1:].ravel(), index[1:, 1:].ravel(), index[1:, :-1].ravel()], 1)
+    mesh = SimpleNamespace(rest_position=rest, springs=springs, spring_family=np.zeros(len(springs), int), faces=faces)
+    middle = 0.25
+    folded = rest.copy()  # the rows past y = 0.25 laid back over the others, 1 mm above them
+    past = rest[:, 1] > middle + 1e-12
+    folded[past, 1] = 2 * middle - rest[past, 1]
+    folded[past, 2] = 1e-3
+    layers = FaceLayers(mesh, [folded])
+    assert layers.axis == 1 and layers.labels() == ("rest y < 0.25 m", "rest y > 0.25 m")
+    assert np.bincount(layers.part).tolist() == [2 * (nx - 1), 2 * (nx - 1)]
+    flat = FaceLayers(mesh, [rest])
+    assert flat.axis == 0 and np.bincount(flat.part).tolist() == [4 * 4, 4 * 4]
+
+
 def test_colliders_are_drawn(run_file, annotated_file, tmp_path, capsys):
     without, with_ball = tmp_path / "without.png", tmp_path / "with.png"
     assert cli(capsys, "render", run_file, "-o", without, "--color", "plain", "--size", "640x480")[0] == 0
@@ -217,7 +252,7 @@ def test_help_from_the_command_line():
     top = run("--help")
     assert all(word in top for word in ("render", "plot", "info"))
     render = run("render", "--help")
-    assert all(word in render for word in ("--step", "--movie", "--color", "strain", "implicit", "rank", "plain", "--every"))
+    assert all(word in render for word in ("--step", "--movie", "--color", "strain", "implicit", "rank", "layers", "plain", "--every"))
     assert "-o" in run("plot", "--help") and "RUN.h5" in run("info", "--help")
     proc = subprocess.run([str(PYTHON), "-m", "hycloth"], capture_output=True, text=True, timeout=TIMEOUT)
     assert proc.returncode == 2 and "COMMAND" in proc.stderr

@@ -1,6 +1,6 @@
 """python -m hycloth: pictures, summaries and exports of a run's output file (no MPI needed).
 
-    python -m hycloth render run.h5 -o frame.png [--step K] [--color strain|implicit|rank|plain]
+    python -m hycloth render run.h5 -o frame.png [--step K] [--color strain|implicit|rank|layers|plain]
     python -m hycloth render run.h5 --movie run.gif [--every N] [--fps F]
     python -m hycloth plot run.h5 -o stats.png
     python -m hycloth info run.h5 [--no-verify]
@@ -166,9 +166,10 @@ def parser():
     render.add_argument("-o", "--output", metavar="FRAME.png", help="the frame, as PNG")
     render.add_argument("--step", type=int, default=None, metavar="K",
                         help="output step to draw (default: the last; -1 is the last)")
-    render.add_argument("--color", "--colour", choices=("strain", "implicit", "rank", "plain"), default="strain",
+    render.add_argument("--color", "--colour", choices=("strain", "implicit", "rank", "layers", "plain"), default="strain",
                         help="face colour: strain of its structural springs (default), implicit/explicit, "
-                             "owning rank, or plain")
+                             "owning rank, part of the rest mesh (layers: two colours, so that layers lying on each other "
+                             "show apart), or plain")
     render.add_argument("--movie", metavar="OUT.gif|OUT.mp4",
                         help="every output step as an animated GIF (Pillow) or a video (ffmpeg on PATH)")
     render.add_argument("--every", type=positive_int, default=1, metavar="N",

@@ -1,5 +1,5 @@
 """Pictures of a run: the cloth as lit faces (quads or triangles) in 3D, coloured by strain, by
-implicit/explicit, by rank, or plain, with its pinned particles and its colliders (when the file
+implicit/explicit, by rank, by part of the rest mesh (layers), or plain, with its pinned particles and its colliders (when the file
 has them); one frame as a PNG, or every output step as an animated GIF or a video.
 
 Drawn with matplotlib's Agg canvas directly (no pyplot, no display, the user's backend left
@@ -19,12 +19,13 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from .results import ResultsError
 
-COLORINGS = ("strain", "implicit", "rank", "plain")
+COLORINGS = ("strain", "implicit", "rank", "layers", "plain")
 # the per-particle datasets of /steps/NNNNNN that "implicit" and "rank" colour by
 STEP_FIELD = {"implicit": "implicit", "rank": "rank"}
 
 PLAIN = "#5b8fc9"
 EXPLICIT, IMPLICIT = "#a9bfd3", "#e4572e"
+LAYERS = ("#1f77b4", "#f2a900")  # blue and amber: apart in hue and in lightness, lit or not
 LIGHT = np.array([-0.35, -0.8, 0.5]) / np.linalg.norm([-0.35, -0.8, 0.5])
 AMBIENT = 0.35  # so that faces edge-on to the light still show their colour
 MIN_STRAIN_SCALE = 1e-3  # a cloth at rest is drawn neutral, not on a scale of round-off
@@ -63,6 +64,78 @@ class FaceStrain:
 
 
 QuadStrain = FaceStrain  # its name when every face was a quad
+
+
+class FaceLayers:
+    """Which of two halves of the rest mesh each display face belongs to, so that two layers of
+    the cloth lying on each other show different colours and a crossing would show as one colour
+    poking through the other. The rest mesh's bounding box is cut at its middle across one of its
+    two longest axes, and a face is on the side where its centre lies at rest (a centre on the
+    middle, to round-off, counts as before it). Which axis: the one that puts more of the frames'
+    touching pairs on different sides (particles closer than a rest spacing, in the same cell of a
+    grid of that size, that are not neighbours at rest), the longest when none touch or they tie
+    (of equal sides, the first of x, y, z). A cloth folded across its middle (meshes/fold.yaml)
+    touches across its longest axis; a twisted ribbon (twist.yaml) presses its two long edges
+    together, across its shorter side; a fixed cut, or a checkerboard of both, would colour one of
+    them in a way that hides the layers."""
+
+    def __init__(self, mesh, frames=()):
+        rest = mesh.rest_position
+        faces = mesh.faces
+        lower, upper = rest.min(axis=0), rest.max(axis=0)
+        candidates = [int(a) for a in np.argsort(-(upper - lower), kind="stable")[:2]]
+        middles = 0.5 * (lower + upper)
+        counts = [0, 0]
+        spacing = rest_spacing(mesh)
+        if spacing > 0:
+            for positions in frames:
+                i, j = touching_pairs(positions, spacing)
+                apart = np.linalg.norm(rest[i] - rest[j], axis=1) > 2.5 * spacing  # not a neighbour's neighbour
+                i, j = i[apart], j[apart]
+                for k, a in enumerate(candidates):
+                    counts[k] += int(np.count_nonzero((rest[i, a] > middles[a]) != (rest[j, a] > middles[a])))
+        self.axis = candidates[1] if counts[1] > counts[0] else candidates[0]
+        self.middle = float(middles[self.axis])
+        tolerance = 1e-9 * max(float((upper - lower).max()), 1e-300)
+        centres = rest[faces].mean(axis=1)
+        self.part = (centres[:, self.axis] > self.middle + tolerance).astype(int)
+
+    def labels(self):
+        """What the legend says each half is, in rest coordinates."""
+        a = "xyz"[self.axis]
+        return f"rest {a} < {self.middle:.3g} m", f"rest {a} > {self.middle:.3g} m"
+
+
+def rest_spacing(mesh):
+    """The shortest structural spring's rest length (0 without any)."""
+    structural = mesh.springs[mesh.spring_family == 0]
+    if not len(structural):
+        return 0.0
+    rest = mesh.rest_position
+    return float(np.linalg.norm(rest[structural[:, 0]] - rest[structural[:, 1]], axis=1).min())
+
+
+def touching_pairs(positions, distance):
+    """Pairs (i, j) of particles closer than `distance` that share a cell of a grid of that size:
+    most close pairs, found in about linear time (a statistic, not an exact search)."""
+    cells = np.floor(positions / distance).astype(np.int64)
+    cells -= cells.min(axis=0)
+    span = cells.max(axis=0) + 1
+    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    first, second = [], []
+    for offset in range(1, len(order)):
+        same = keys[offset:] == keys[:-offset]
+        if not same.any():
+            break
+        first.append(order[:-offset][same])
+        second.append(order[offset:][same])
+    if not first:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    i, j = np.concatenate(first), np.concatenate(second)
+    close = np.linalg.norm(positions[i] - positions[j], axis=1) < distance
+    return i[close], j[close]
 
 
 def edge_keys(a, b, n):
@@ -127,6 +200,10 @@ class FrameDrawer:
         elif coloring == "implicit":
             self.ax.legend(handles=[Patch(color=EXPLICIT, label="explicit"), Patch(color=IMPLICIT, label="implicit")],
                            loc="upper left", fontsize="small")
+        elif coloring == "layers":
+            self.layers = FaceLayers(results.mesh, frames)
+            self.ax.legend(handles=[Patch(color=c, label=t) for c, t in zip(LAYERS, self.layers.labels())],
+                           loc="upper left", fontsize="small")
 
     def face_colors(self, step, positions):
         nq = len(self.faces)
@@ -134,6 +211,8 @@ class FrameDrawer:
             return self.cmap(self.norm(self.strain(positions)))
         if self.coloring == "plain":
             return np.tile(colors.to_rgba(PLAIN), (nq, 1))
+        if self.coloring == "layers":
+            return colors.to_rgba_array(LAYERS)[self.layers.part]
         per_particle = self.results.step_field(STEP_FIELD[self.coloring], step).reshape(-1)
         corners = per_particle[self.faces]
         if self.coloring == "implicit":
