@@ -22,10 +22,11 @@ struct _ClothSelfHash {
   PetscInt  *entries;  /* the box of each pair, by bucket, in increasing box order within one */
   PetscInt64 lo[3];    /* the cells the gridded boxes cover, lo..hi per axis: queries are clamped to them */
   PetscInt64 hi[3];
-  PetscInt   query;   /* the current query's stamp */
-  PetscInt64 tests;   /* box-overlap tests since the last build */
-  PetscInt   cells;   /* non-empty buckets */
-  PetscInt   largest; /* the fullest bucket's entries */
+  PetscInt   query;    /* the current query's stamp */
+  PetscInt64 tests;    /* box-overlap tests since the last build */
+  PetscInt   cells;    /* non-empty buckets */
+  PetscInt   largest;  /* the fullest bucket's entries */
+  PetscBool  unsorted; /* queries list their boxes in the order met (ClothSelfHashSetSorted) */
 };
 
 /* Teschner et al.'s three-prime mix, then Murmur3's 64-bit finalizer: the table is a power of two
@@ -255,8 +256,17 @@ PetscErrorCode ClothSelfHashQuery(ClothSelfHash hash, const PetscReal box[6], Pe
           }
         }
   }
-  PetscCall(PetscSortInt(m, hash->result));
+  if (!hash->unsorted) PetscCall(PetscSortInt(m, hash->result));
   *count = m;
+  PetscFunctionReturn(0);
+}
+
+/* Whether queries sort their boxes (the default) or list them in the order they were met, which
+   is deterministic too and spares a caller that does not need the order the sort */
+PetscErrorCode ClothSelfHashSetSorted(ClothSelfHash hash, PetscBool sorted)
+{
+  PetscFunctionBegin;
+  hash->unsorted = (PetscBool)!sorted;
   PetscFunctionReturn(0);
 }
 

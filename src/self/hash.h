@@ -21,9 +21,12 @@ PETSC_INTERN PetscErrorCode ClothSelfHashCreate(ClothSelfHash *);
    positive and finite is refused before anything changes: the last build stays. */
 PETSC_INTERN PetscErrorCode ClothSelfHashBuild(ClothSelfHash, PetscInt n, const PetscReal boxes[], PetscReal cell);
 /* The boxes (their indices 0..n-1 from the last build) that overlap `box` (closed intervals:
-   touching counts), each listed once, in increasing index order. The array is the hash's own,
+   touching counts), each listed once, in increasing index order (unless ClothSelfHashSetSorted
+   says not to). The array is the hash's own,
    valid until the next query or build. A query never allocates. */
 PETSC_INTERN PetscErrorCode ClothSelfHashQuery(ClothSelfHash, const PetscReal box[6], PetscInt *count, const PetscInt **items);
+/* PETSC_FALSE: queries list their boxes in the order met (deterministic, not increasing) */
+PETSC_INTERN PetscErrorCode ClothSelfHashSetSorted(ClothSelfHash, PetscBool);
 PETSC_INTERN PetscErrorCode ClothSelfHashDestroy(ClothSelfHash *);
 /* statistics of the last build for -log_view-style reporting: cells used (non-empty buckets: cells
    whose hashes collide count once), largest cell's count (the fullest bucket's entries) */

@@ -91,14 +91,9 @@ static PetscBool Pair(ClothSelf *self, Stage stage, PetscReal h, const PetscInt 
     return PETSC_TRUE;
   } else {
     ClothSelfContact contact;
-    PetscReal        r1 = 0, r0 = 0, gap, w[4], n[3], moved = 0;
+    PetscReal        r1 = 0, r0 = 0, gap;
     PetscBool        hit;
 
-    /* a pair farther apart at the start than its particles move cannot meet: with weights summing
-       to 2 in magnitude, the distance changes by at most twice the largest motion */
-    for (PetscInt k = 0; k < 4; k++) moved = PetscMax(moved, PetscSqr(x1[k][0] - x0[k][0]) + PetscSqr(x1[k][1] - x0[k][1]) + PetscSqr(x1[k][2] - x0[k][2]));
-    if ((vertex_face ? ClothSelfVertexFaceDistance(x0, w, n) : ClothSelfEdgeEdgeDistance(x0, w, n)) > 2 * PetscSqrtReal(moved) + 2 * self->eta)
-      return PETSC_FALSE;
     hit = vertex_face ? ClothSelfVertexFaceCCD(x0, x1, self->eta, &contact) : ClothSelfEdgeEdgeCCD(x0, x1, self->eta, &contact);
     if (!hit) return PETSC_FALSE;
     if (stage == STAGE_FREEZE) {
@@ -135,6 +130,20 @@ static PetscBool Pair(ClothSelf *self, Stage stage, PetscReal h, const PetscInt 
   }
 }
 
+/* Whether a pair can need a response at the current end positions: closer than the thickness at
+   the start (repulsion), or not farther apart at the start than its particles move (with weights
+   summing to 2 in magnitude, the distance changes by at most twice the largest motion, so a pair
+   farther apart cannot meet in the step) */
+static PetscBool Relevant(const ClothSelf *self, const PetscInt s[4], PetscBool vertex_face)
+{
+  PetscReal x0[4][3], x1[4][3], w[4], n[3], d, moved = 0;
+
+  Points(self, s, x0, x1);
+  for (PetscInt k = 0; k < 4; k++) moved = PetscMax(moved, PetscSqr(x1[k][0] - x0[k][0]) + PetscSqr(x1[k][1] - x0[k][1]) + PetscSqr(x1[k][2] - x0[k][2]));
+  d = vertex_face ? ClothSelfVertexFaceDistance(x0, w, n) : ClothSelfEdgeEdgeDistance(x0, w, n);
+  return (PetscBool)(d < self->thickness || d <= 2 * PetscSqrtReal(moved) + 2 * self->eta);
+}
+
 static void SweptBox(const ClothSelf *self, const PetscInt *s, PetscInt n, PetscReal reach, PetscReal box[6])
 {
   for (PetscInt c = 0; c < 3; c++) {
@@ -152,7 +161,8 @@ static void SweptBox(const ClothSelf *self, const PetscInt *s, PetscInt n, Petsc
 }
 
 /* The broad phase: the pairs this rank owns whose swept boxes come within the reach (the larger of
-   the thickness and eta, so one list serves every stage), from hashes of the triangles' and the
+   the thickness and eta, so one list serves every stage) and that are Relevant (the list is made
+   again whenever the end positions change), from hashes of the triangles' and the
    edges' swept boxes in cells of the mean edge's box plus twice the reach. A vertex-triangle pair
    is its vertex's owner's; an edge-edge pair its lower edge's (the edges are in global order). */
 static PetscErrorCode BuildCandidates(Cloth cloth, ClothSelf *self)
@@ -163,8 +173,12 @@ static PetscErrorCode BuildCandidates(Cloth cloth, ClothSelf *self)
 
   PetscFunctionBegin;
   PetscCall(PetscLogEventBegin(self->event_broad, cloth, 0, 0, 0));
-  if (!self->tri_hash) PetscCall(ClothSelfHashCreate(&self->tri_hash));
-  if (!self->edge_hash) PetscCall(ClothSelfHashCreate(&self->edge_hash));
+  if (!self->tri_hash) { /* the pairs' order does not matter: their corrections are averaged */
+    PetscCall(ClothSelfHashCreate(&self->tri_hash));
+    PetscCall(ClothSelfHashCreate(&self->edge_hash));
+    PetscCall(ClothSelfHashSetSorted(self->tri_hash, PETSC_FALSE));
+    PetscCall(ClothSelfHashSetSorted(self->edge_hash, PETSC_FALSE));
+  }
   PetscCall(PetscMalloc1(6 * PetscMax(self->ntri, self->nedge) + 6, &boxes));
   for (PetscInt e = 0; e < self->nedge; e++) {
     PetscReal extent = 0;
@@ -206,6 +220,11 @@ static PetscErrorCode BuildCandidates(Cloth cloth, ClothSelf *self)
         if (kind) shared = (PetscBool)(items[k] <= a || ends[0] == b[0] || ends[0] == b[1] || ends[1] == b[0] || ends[1] == b[1]);
         else shared = (PetscBool)(a == b[0] || a == b[1] || a == b[2]);
         if (shared) continue;
+        {
+          const PetscInt s[4] = {kind ? ends[0] : a, kind ? ends[1] : b[0], kind ? b[0] : b[1], kind ? b[1] : b[2]};
+
+          if (!Relevant(self, s, (PetscBool)!kind)) continue;
+        }
         self->candidates[kind][2 * n[kind]]     = a;
         self->candidates[kind][2 * n[kind] + 1] = items[k];
         n[kind]++;

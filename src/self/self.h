@@ -43,12 +43,16 @@ typedef struct {
   /* what this rank sees in the current round (world.c) */
   PetscInt           np, nowned, nlocal; /* particles: all, owned, owned + ghosts */
   ClothSelfParticle *p;
-  PetscInt           ntri, *tri;   /* triangles: 3 slots each */
-  PetscInt           nedge, *edge; /* edges: 2 slots each, each edge once */
-  PetscInt           ncap[3];      /* capacities of p, tri, edge */
-  PetscInt          *owner_of;     /* per slot: its owner rank */
-  PetscInt          *ranges;       /* the ranks' first global index, size + 1 */
-  PetscHMapI         halo;         /* gid -> slot of the halo's particles */
+  PetscInt           ntri, *tri;                 /* triangles: 3 slots each */
+  PetscInt           nedge, *edge;               /* edges: 2 slots each, each edge once */
+  PetscInt           ntri_local;                 /* the triangles of the rank's own faces, before the halo's */
+  void              *local_edges;                /* their edges, sorted (world.c), kept until the partition changes */
+  PetscInt           nlocal_edges, edges_nlocal; /* how many, and the owned particles' count they were made with */
+  PetscInt           edges_layout;               /* and the partition (its rebalances so far) */
+  PetscInt           ncap[3];                    /* capacities of p, tri, edge */
+  PetscInt          *owner_of;                   /* per slot: its owner rank */
+  PetscInt          *ranges;                     /* the ranks' first global index, size + 1 */
+  PetscHMapI         halo;                       /* gid -> slot of the halo's particles */
 
   /* the response's accumulators, per slot */
   PetscReal *dx;

@@ -117,6 +117,7 @@ static PetscErrorCode LocalTriangles(Cloth cloth, ClothSelf *self)
       tri[2] = c[t + 2];
     }
   }
+  self->ntri_local = self->ntri;
   PetscFunctionReturn(0);
 }
 
@@ -240,35 +241,61 @@ static int CompareEdges(const void *a, const void *b)
   return 0;
 }
 
-/* The triangles' edges, each once, lower global index first, in global order */
-static PetscErrorCode Edges(ClothSelf *self)
+/* The edges of triangles t0 .. t1 - 1 as keys, sorted and each once: *n of them in *keys */
+static PetscErrorCode EdgeKeys(const ClothSelf *self, PetscInt t0, PetscInt t1, EdgeKey **keys, PetscInt *n)
 {
-  EdgeKey *keys;
-  PetscInt n = 0;
+  PetscInt m = 0;
 
   PetscFunctionBegin;
-  PetscCall(PetscMalloc1(3 * self->ntri + 1, &keys));
-  for (PetscInt t = 0; t < self->ntri; t++)
+  PetscCall(PetscMalloc1(3 * (t1 - t0) + 1, keys));
+  for (PetscInt t = t0; t < t1; t++)
     for (PetscInt k = 0; k < 3; k++) {
       const PetscInt a = self->tri[3 * t + k], b = self->tri[3 * t + (k + 1) % 3];
       const PetscInt lo = self->p[a].gid < self->p[b].gid ? a : b, hi = lo == a ? b : a;
+      EdgeKey       *key = &(*keys)[m++];
 
-      keys[n].g[0] = self->p[lo].gid;
-      keys[n].g[1] = self->p[hi].gid;
-      keys[n].s[0] = lo;
-      keys[n].s[1] = hi;
-      n++;
+      key->g[0] = self->p[lo].gid;
+      key->g[1] = self->p[hi].gid;
+      key->s[0] = lo;
+      key->s[1] = hi;
     }
-  qsort(keys, (size_t)n, sizeof(EdgeKey), CompareEdges);
-  PetscCall(Reserve(self, 0, 0, n));
-  self->nedge = 0;
-  for (PetscInt k = 0; k < n; k++) {
-    if (k && !CompareEdges(&keys[k], &keys[k - 1])) continue;
-    self->edge[2 * self->nedge]     = keys[k].s[0];
-    self->edge[2 * self->nedge + 1] = keys[k].s[1];
-    self->nedge++;
+  qsort(*keys, (size_t)m, sizeof(EdgeKey), CompareEdges);
+  *n = 0;
+  for (PetscInt k = 0; k < m; k++)
+    if (!*n || CompareEdges(&(*keys)[k], &(*keys)[*n - 1])) (*keys)[(*n)++] = (*keys)[k];
+  PetscFunctionReturn(0);
+}
+
+/* The triangles' edges, each once, lower global index first, in global order (the order that
+   decides which of two edges owns their pair, on every rank alike). The local triangles' edges
+   change only with the partition: they are kept, and merged with the halo's. */
+static PetscErrorCode Edges(Cloth cloth, ClothSelf *self)
+{
+  EdgeKey *halo;
+  PetscInt nhalo, i = 0, j = 0;
+
+  PetscFunctionBegin;
+  if (!self->local_edges || self->edges_layout != cloth->layout.rebalances || self->edges_nlocal != cloth->nlocal) {
+    PetscCall(PetscFree(self->local_edges));
+    PetscCall(EdgeKeys(self, 0, self->ntri_local, (EdgeKey **)&self->local_edges, &self->nlocal_edges));
+    self->edges_layout = cloth->layout.rebalances;
+    self->edges_nlocal = cloth->nlocal;
   }
-  PetscCall(PetscFree(keys));
+  PetscCall(EdgeKeys(self, self->ntri_local, self->ntri, &halo, &nhalo));
+  PetscCall(Reserve(self, 0, 0, self->nlocal_edges + nhalo));
+  self->nedge = 0;
+  while (i < self->nlocal_edges || j < nhalo) {
+    const EdgeKey *local = (const EdgeKey *)self->local_edges;
+    const int      c     = i == self->nlocal_edges ? 1 : j == nhalo ? -1 : CompareEdges(&local[i], &halo[j]);
+    const EdgeKey *next  = c <= 0 ? &local[i] : &halo[j];
+
+    self->edge[2 * self->nedge]     = next->s[0];
+    self->edge[2 * self->nedge + 1] = next->s[1];
+    self->nedge++;
+    if (c <= 0) i++;
+    if (c >= 0) j++;
+  }
+  PetscCall(PetscFree(halo));
   PetscFunctionReturn(0);
 }
 
@@ -314,7 +341,7 @@ PetscErrorCode ClothSelfWorldBuild(Cloth cloth, ClothSelf *self, const PetscReal
   }
   PetscCall(LocalTriangles(cloth, self));
   if (size > 1) PetscCall(Halo(cloth, self, PetscMax(self->thickness, self->eta)));
-  PetscCall(Edges(self));
+  PetscCall(Edges(cloth, self));
   PetscCall(PetscLogEventEnd(self->event_halo, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -325,6 +352,7 @@ PetscErrorCode ClothSelfWorldDestroy(ClothSelf *self)
   PetscCall(PetscFree5(self->p, self->owner_of, self->dx, self->hits, self->frozen));
   PetscCall(PetscFree(self->tri));
   PetscCall(PetscFree(self->edge));
+  PetscCall(PetscFree(self->local_edges));
   PetscCall(PetscFree(self->ranges));
   PetscCall(PetscFree(self->x0));
   if (self->halo) PetscCall(PetscHMapIDestroy(&self->halo));
