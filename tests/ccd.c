@@ -500,6 +500,23 @@ static PetscReal Side(PetscBool vf, const PetscReal x0[4][3], const PetscReal x1
   return Dot(N, C) / Norm(N);
 }
 
+/* A step's motion: a translation of size D shared by points first..3, each off it by up to turn,
+   and a relative velocity vrel of the crossing points, vn along N (either way) and some across it */
+static void Motion(PetscReal D, PetscReal turn, int first, const PetscReal N[3], PetscReal dx[4][3], PetscReal *vn, PetscReal vrel[3])
+{
+  PetscReal T[3], v[3], tang;
+
+  RandVec(D, T);
+  for (int k = first; k < 4; k++) {
+    RandVec(turn, dx[k]);
+    Axpy(1, T, dx[k]);
+  }
+  *vn  = Sign() * D * (Rand() < 0.3 ? LogUniform(1e-3, 1e-1) : Uniform(0.2, 1));
+  tang = D * Uniform(0, 1);
+  Across(N, v);
+  for (int k = 0; k < 3; k++) vrel[k] = *vn * N[k] + tang * v[k];
+}
+
 /* The vertex passes through the triangle's interior at a random t*: the triangle moves and turns a
    little, the vertex's motion relative to the point it passes through has a normal part (down to
    1e-3 of the motion: grazing) and a tangential one. Drawn again unless the vertex starts and ends
@@ -549,15 +566,7 @@ static PetscErrorCode TestVFCrossings(Crossings *cr, Crossings *tight)
       D    = LogUniform(1e-7, 1e-2);
       eta  = LogUniform(1e-4, 1e-3);
       turn = Rand() < 0.5 ? 0 : PetscMin(0.3 * D, 0.02 * L) * Rand();
-      RandVec(D, T);
-      for (int k = 1; k < 4; k++) {
-        RandVec(turn, dx[k]);
-        Axpy(1, T, dx[k]);
-      }
-      vn   = Sign() * D * (Rand() < 0.3 ? LogUniform(1e-3, 1e-1) : Uniform(0.2, 1));
-      tang = D * Uniform(0, 1);
-      Across(N, v);
-      for (int k = 0; k < 3; k++) vrel[k] = vn * N[k] + tang * v[k];
+      Motion(D, turn, 1, N, dx, &vn, vrel);
       for (int k = 0; k < 3; k++) dx[0][k] = vrel[k] + beta[0] * dx[1][k] + beta[1] * dx[2][k] + beta[2] * dx[3][k];
       tstar = RandCrossingTime();
       Trajectories(xs, dx, tstar, x0, x1);
@@ -605,15 +614,7 @@ static PetscErrorCode TestEECrossings(Crossings *cr, Crossings *tight)
       D    = LogUniform(1e-7, 1e-2);
       eta  = LogUniform(1e-4, 1e-3);
       turn = Rand() < 0.5 ? 0 : PetscMin(0.3 * D, (i % 3 == 0 ? 0.1 * ang : 0.02) * PetscMin(lp, lq)) * Rand();
-      RandVec(D, T);
-      for (int k = 0; k < 4; k++) {
-        RandVec(turn, dx[k]);
-        Axpy(1, T, dx[k]);
-      }
-      vn   = Sign() * D * (Rand() < 0.3 ? LogUniform(1e-3, 1e-1) : Uniform(0.2, 1));
-      tang = D * Uniform(0, 1);
-      Across(N, v);
-      for (int k = 0; k < 3; k++) vrel[k] = vn * N[k] + tang * v[k];
+      Motion(D, turn, 0, N, dx, &vn, vrel);
       /* shift the second edge's motion so the crossing points' relative motion is vrel */
       w[0] = 1 - sp, w[1] = sp, w[2] = -(1 - uq), w[3] = -uq;
       for (int k = 0; k < 3; k++) vcur[k] = w[0] * dx[0][k] + w[1] * dx[1][k] + w[2] * dx[2][k] + w[3] * dx[3][k];
