@@ -89,3 +89,17 @@ def test_effect_not_named_costs_nothing(tmp_path):
 def test_bad_self_options_are_refused_by_name(tmp_path, args, message):
     result = run_hycloth(["-options_file_yaml", SCENES["fold"], "-hc_steps", 2, "-hc_output", "none", *args], 1, tmp_path, check=False)
     assert result.returncode != 0 and message in result.stderr + result.stdout
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_resumes_bit_for_bit_in_contact(tmp_path, ranks):
+    """The effect keeps nothing from one step to the next that a checkpoint would need: a fold resumed at step 350,
+    with its layers in contact, ends bit for bit as the uninterrupted run."""
+    args = ["-options_file_yaml", SCENES["fold"], "-hc_output_every", 25]
+    run_hycloth(args + ["-hc_steps", 400, "-hc_output", "full.h5"], ranks, tmp_path)
+    run_hycloth(args + ["-hc_steps", 350, "-hc_output", "part.h5", "-hc_checkpoint", "ck.h5", "-hc_checkpoint_every", 350], ranks, tmp_path)
+    run_hycloth(args + ["-hc_steps", 400, "-hc_output", "part.h5", "-hc_restart", "ck.h5"], ranks, tmp_path)
+    with hycloth.open(tmp_path / "full.h5") as full, hycloth.open(tmp_path / "part.h5") as part:
+        assert full.stats["self_contacts"][349:].sum() > 0  # in contact after the restart
+        np.testing.assert_array_equal(part.positions(400), full.positions(400))
+        np.testing.assert_array_equal(part.velocities(400), full.velocities(400))
