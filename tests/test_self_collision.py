@@ -103,3 +103,23 @@ def test_resumes_bit_for_bit_in_contact(tmp_path, ranks):
         assert full.stats["self_contacts"][349:].sum() > 0  # in contact after the restart
         np.testing.assert_array_equal(part.positions(400), full.positions(400))
         np.testing.assert_array_equal(part.velocities(400), full.velocities(400))
+
+
+def test_repulsion_in_the_step_makes_its_particles_implicit(tmp_path):
+    """-hc_self_implicit (the default): the pairs closer than the thickness at a step's start repel inside the step,
+    their particles implicit whatever the criterion says. At h = 2e-4 s the criterion keeps the fold almost all
+    explicit (under 3 implicit particles a step before contact); in contact far more are implicit with it than
+    without, the step itself keeps most pairs apart (far fewer left for the corrections after it), and either way no
+    faces cross."""
+    args = ["-hc_dt", 2e-4, "-hc_steps", 2000, "-hc_output_every", 100]
+    stats = {}
+    for implicit in ("true", "false"):
+        out = run_with_self(tmp_path, "fold", 1, args + ["-hc_self_implicit", implicit])
+        with hycloth.open(out) as run:
+            assert not frames_with_crossings(run)
+            stats[implicit] = run.stats
+    before, contact = slice(0, 1500), slice(1600, 2000)
+    for s in stats.values():
+        assert s["implicit_particles"][before].mean() < 5 and s["self_contacts"][contact].sum() > 0
+    assert stats["true"]["implicit_particles"][contact].mean() > 10 * stats["false"]["implicit_particles"][contact].mean()
+    assert stats["true"]["self_contacts"].sum() < 0.5 * stats["false"]["self_contacts"].sum()

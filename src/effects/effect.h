@@ -40,6 +40,9 @@ struct _ClothEffect {
      the start state, stepend corrects the end state after the update and the colliders'
      projection, and says what it did in the report (NULL: neither) */
   PetscErrorCode (*stepbegin)(ClothEffect, Cloth);
+  /* marks the owned particles whose rows the effect's Jacobian needs this step: the split makes
+     them implicit whatever the criterion says (NULL: none) */
+  PetscErrorCode (*implicit)(ClothEffect, Cloth, PetscBool *);
   PetscErrorCode (*stepend)(ClothEffect, Cloth, ClothStepReport *);
   PetscErrorCode (*destroy)(ClothEffect); /* NULL: ctx is freed */
   ClothEffect next;
@@ -66,6 +69,7 @@ PETSC_INTERN PetscErrorCode ClothEffectsHaveJacobian(Cloth, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsAddJacobian(Cloth, const PetscReal *, const PetscReal *, PetscReal *, PetscReal *);
 PETSC_INTERN PetscErrorCode ClothEffectsConstrain(Cloth, const ClothContactKind *);
 PETSC_INTERN PetscErrorCode ClothEffectsStepBegin(Cloth);
+PETSC_INTERN PetscErrorCode ClothEffectsMarkImplicit(Cloth, PetscBool *, PetscBool *);
 PETSC_INTERN PetscErrorCode ClothEffectsStepEnd(Cloth, ClothStepReport *);
 PETSC_INTERN PetscErrorCode ClothEffectsHaveColliders(Cloth, PetscBool *);
 PETSC_INTERN void           ClothEffectsClearance(Cloth, const PetscReal[3], PetscReal *, PetscReal[3], PetscReal *);

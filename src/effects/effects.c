@@ -253,6 +253,20 @@ PetscErrorCode ClothEffectsStepBegin(Cloth cloth)
   PetscFunctionReturn(0);
 }
 
+/* The owned particles an effect needs in the implicit rows this step (marked[], owned); *any: some effect can mark */
+PetscErrorCode ClothEffectsMarkImplicit(Cloth cloth, PetscBool *marked, PetscBool *any)
+{
+  PetscFunctionBegin;
+  *any = PETSC_FALSE;
+  for (ClothEffect e = cloth->effects; e; e = e->next)
+    if (e->implicit) {
+      if (!*any) PetscCall(PetscArrayzero(marked, cloth->nlocal));
+      *any = PETSC_TRUE;
+      PetscCall(e->implicit(e, cloth, marked));
+    }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode ClothEffectsStepEnd(Cloth cloth, ClothStepReport *report)
 {
   PetscFunctionBegin;

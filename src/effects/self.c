@@ -55,6 +55,10 @@ static PetscErrorCode StepBegin_Self(ClothEffect e, Cloth cloth)
   PetscCall(PetscArraycpy(self->x0, x, n));
   PetscCall(VecRestoreArrayRead(Xl, &x));
   PetscCall(VecGhostRestoreLocalForm(cloth->X, &Xl));
+  if (self->implicit) {
+    PetscCall(ClothSelfRepulsionForce(cloth, self));
+    self->force_valid = PETSC_TRUE;
+  }
   PetscFunctionReturn(0);
 }
 
@@ -63,10 +67,42 @@ static PetscErrorCode StepEnd_Self(ClothEffect e, Cloth cloth, ClothStepReport *
   ClothSelf *self = &((SelfEffect *)e->ctx)->self;
 
   PetscFunctionBegin;
+  self->force_valid = PETSC_FALSE; /* what the step's start found is spent */
   PetscCall(ClothSelfRespond(cloth, self));
   report->self_contacts = self->contacts;
   report->self_impacts  = self->impacts;
   report->self_frozen   = self->frozen_particles;
+  PetscFunctionReturn(0);
+}
+
+/* the repulsion of the step's start (-hc_self_implicit), on the owned particles; nothing outside a step */
+static PetscErrorCode AddForces_Self(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *f)
+{
+  ClothSelf *self = &((SelfEffect *)e->ctx)->self;
+
+  PetscFunctionBegin;
+  if (!self->force_valid) PetscFunctionReturn(0);
+  for (PetscInt i = 0; i < 3 * cloth->nlocal; i++) f[i] += self->force[i];
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode AddJacobian_Self(ClothEffect e, Cloth cloth, const PetscReal *x, const PetscReal *v, PetscReal *Jx, PetscReal *Jv)
+{
+  ClothSelf *self = &((SelfEffect *)e->ctx)->self;
+
+  PetscFunctionBegin;
+  if (!self->force_valid) PetscFunctionReturn(0);
+  for (PetscInt i = 0; i < 9 * cloth->nlocal; i++) Jx[i] += self->jacobian[i];
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode Implicit_Self(ClothEffect e, Cloth cloth, PetscBool *marked)
+{
+  ClothSelf *self = &((SelfEffect *)e->ctx)->self;
+
+  PetscFunctionBegin;
+  if (!self->force_valid) PetscFunctionReturn(0);
+  for (PetscInt l = 0; l < cloth->nlocal; l++) marked[l] = (PetscBool)(marked[l] || self->near[l]);
   PetscFunctionReturn(0);
 }
 
@@ -95,6 +131,7 @@ PetscErrorCode ClothEffectCreate_Self(Cloth cloth, ClothEffect e)
   self->friction         = 0.2;
   self->rounds           = 8;
   self->repulsion_passes = 6;
+  self->implicit         = PETSC_TRUE;
   PetscOptionsBegin(comm, ((PetscObject)cloth)->prefix, "Self-collision", "Cloth");
   PetscCall(PetscSNPrintf(help, sizeof(help), "Self-collision: pairs of the cloth closer than this are pushed apart (m) (0: %g of the shortest spring)",
                           (double)SELF_THICKNESS_FRACTION));
@@ -109,6 +146,10 @@ PetscErrorCode ClothEffectCreate_Self(Cloth cloth, ClothEffect e)
   PetscCall(ClothOptionsInt(PetscOptionsObject, comm, "-hc_self_repulsion_passes",
                             "Self-collision: passes of repulsion at the corrected end (fewer when no pair is left closer than the thickness)", 1,
                             &self->repulsion_passes, NULL));
+  PetscCall(ClothOptionsBool(PetscOptionsObject, "-hc_self_implicit",
+                             "Self-collision: pairs closer than the thickness at a step's start also repel by a spring inside the step, its Jacobian in "
+                             "the implicit rows (their particles are made implicit)",
+                             &self->implicit, NULL));
   PetscOptionsEnd();
   PetscCall(ClothOptionsCheck(comm));
   PetscCall(PetscLogEventRegister("ClothSelfHalo", CLOTH_CLASSID, &self->event_halo));
@@ -116,6 +157,11 @@ PetscErrorCode ClothEffectCreate_Self(Cloth cloth, ClothEffect e)
   PetscCall(PetscLogEventRegister("ClothSelfNarrow", CLOTH_CLASSID, &self->event_narrow));
   PetscCall(PetscLogEventRegister("ClothSelfResponse", CLOTH_CLASSID, &self->event_response));
   e->stepbegin = StepBegin_Self;
-  e->stepend   = StepEnd_Self;
+  if (self->implicit) {
+    e->addforces   = AddForces_Self;
+    e->addjacobian = AddJacobian_Self;
+    e->implicit    = Implicit_Self;
+  }
+  e->stepend = StepEnd_Self;
   PetscFunctionReturn(0);
 }

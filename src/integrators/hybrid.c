@@ -10,22 +10,26 @@
      kappa_F(i) = (h / m_i) (k_F(i) h + 2 kd_F(i)).
    i passes F when kappa_F(i) <= -hc_hybrid_threshold (a family with no spring at i passes; a pinned
    particle passes everything, it does not move). A spring of family F is explicit when both its
-   ends pass F, implicit otherwise, so the matrix stays symmetric. */
+   ends pass F, implicit otherwise, so the matrix stays symmetric. A particle an effect marks
+   (self-collision's repulsion, whose Jacobian needs its row) passes no family. */
 #include "integrators.h"
 #include "split/split.h"
 #include "system/system.h"
 #include "parallel/parallel.h"
+#include "effects/effect.h"
 
 PetscErrorCode ClothSplit_Hybrid(Cloth cloth)
 {
   const PetscInt  nl = cloth->nlocal, nt = nl + cloth->nghost;
   const PetscReal h = cloth->dt;
   PetscReal      *kmax, *kdmax, *bits, *ghostbits;
+  PetscBool      *marked, any;
 
   PetscFunctionBegin;
   PetscCall(PetscMalloc2(CLOTH_NUM_FAMILIES * nl, &kmax, CLOTH_NUM_FAMILIES * nl, &kdmax));
-  PetscCall(PetscMalloc2(nl, &bits, nt, &ghostbits));
+  PetscCall(PetscMalloc3(nl, &bits, nt, &ghostbits, nl + 1, &marked));
   PetscCall(ClothFamilyStiffness(cloth, kmax, kdmax));
+  PetscCall(ClothEffectsMarkImplicit(cloth, marked, &any)); /* self-collision's repulsion: its particles fail the criterion */
   for (PetscInt l = 0; l < nl; l++) {
     PetscInt pass = 0;
 
@@ -36,7 +40,7 @@ PetscErrorCode ClothSplit_Hybrid(Cloth cloth)
       cloth->split->kappa[l] = PetscMax(cloth->split->kappa[l], kappa);
       if (kappa <= cloth->split->threshold) pass |= 1 << fam;
     }
-    bits[l] = pass;
+    bits[l] = any && marked[l] ? 0 : pass;
   }
   /* a spring's verdict needs the other end's too */
   PetscCall(ClothExchangeLabels(cloth, bits, ghostbits));
@@ -47,7 +51,7 @@ PetscErrorCode ClothSplit_Hybrid(Cloth cloth)
     cloth->split->implicit[s] = (PetscBool)(!(both & (1 << cloth->springs.family[s])) && !(cloth->pinned[a] && cloth->pinned[b]));
   }
   PetscCall(PetscFree2(kmax, kdmax));
-  PetscCall(PetscFree2(bits, ghostbits));
+  PetscCall(PetscFree3(bits, ghostbits, marked));
   PetscFunctionReturn(0);
 }
 

@@ -398,3 +398,95 @@ PetscErrorCode ClothSelfRespond(Cloth cloth, ClothSelf *self)
   self->frozen_particles = frozen;
   PetscFunctionReturn(0);
 }
+
+/* a force and its Jacobian block for a particle another rank owns */
+typedef struct {
+  PetscInt  gid;
+  PetscReal f[3], J[9];
+} ForceItem;
+
+/*
+  ClothSelfRepulsionForce - the repulsion as a force in the step (-hc_self_implicit): every pair
+  closer than the thickness at the step's start (self->x0) pushes its particles apart with the
+  spring f = k (thickness - d) n, shared by the weights (f_k = w_k f), and its Jacobian block
+  d f_k / d x_k = -k w_k^2 n n^T at the start: self->force and self->jacobian of the owned
+  particles, self->near marking those with a pair. The implicit rows take the block (the split
+  makes those particles implicit), so the solve sees the repulsion with the springs; the pairs'
+  geometry is the start's, as the paper's step linearises its springs there. Collective.
+*/
+PetscErrorCode ClothSelfRepulsionForce(Cloth cloth, ClothSelf *self)
+{
+  MPI_Comm       comm = PetscObjectComm((PetscObject)cloth);
+  const PetscInt nl   = cloth->nlocal;
+  PetscReal     *f, *J;
+  PetscBool     *touched;
+  ForceItem     *send, *got;
+  PetscMPIInt   *dest;
+  PetscInt       n = 0, ngot, pairs = 0;
+
+  PetscFunctionBegin;
+  PetscCall(PetscLogEventBegin(self->event_response, cloth, 0, 0, 0));
+  if (nl > self->nforce) {
+    PetscCall(PetscFree3(self->force, self->jacobian, self->near));
+    PetscCall(PetscMalloc3(3 * nl, &self->force, 9 * nl, &self->jacobian, nl, &self->near));
+    self->nforce = nl;
+  }
+  PetscCall(PetscArrayzero(self->force, 3 * nl));
+  PetscCall(PetscArrayzero(self->jacobian, 9 * nl));
+  PetscCall(PetscArrayzero(self->near, nl));
+  PetscCall(PetscLogEventEnd(self->event_response, cloth, 0, 0, 0));
+  PetscCall(ClothSelfWorldBuild(cloth, self, self->x0, self->x0)); /* no motion: the start's pairs */
+  PetscCall(BuildCandidates(cloth, self));
+  self->current = PETSC_FALSE; /* the stages after the step see other end positions */
+  PetscCall(PetscLogEventBegin(self->event_response, cloth, 0, 0, 0));
+  PetscCall(PetscCalloc3(3 * self->np, &f, 9 * self->np, &J, self->np, &touched));
+  for (PetscInt kind = 0; kind < 2; kind++)
+    for (PetscInt k = 0; k < self->ncandidate[kind]; k++) {
+      const PetscInt *c = &self->candidates[kind][2 * k];
+      const PetscInt *a = kind ? &self->edge[2 * c[0]] : NULL, *b = kind ? &self->edge[2 * c[1]] : &self->tri[3 * c[1]];
+      const PetscInt  s[4] = {kind ? a[0] : c[0], kind ? a[1] : b[0], kind ? b[0] : b[1], kind ? b[1] : b[2]};
+      PetscReal x0[4][3], x1[4][3], w[4], nrm[3], d, force;
+
+      Points(self, s, x0, x1);
+      d = kind ? ClothSelfEdgeEdgeDistance(x0, w, nrm) : ClothSelfVertexFaceDistance(x0, w, nrm);
+      if (d >= self->thickness) continue;
+      pairs++;
+      force = self->stiffness * (self->thickness - d);
+      for (PetscInt m = 0; m < 4; m++) {
+        if (self->p[s[m]].invmass == 0) continue;
+        touched[s[m]] = PETSC_TRUE;
+        for (PetscInt i = 0; i < 3; i++) {
+          f[3 * s[m] + i] += w[m] * force * nrm[i];
+          for (PetscInt j = 0; j < 3; j++) J[9 * s[m] + 3 * i + j] -= self->stiffness * w[m] * w[m] * nrm[i] * nrm[j];
+        }
+      }
+    }
+  /* the other ranks' particles' shares to their owners */
+  PetscCall(PetscMalloc2(self->np - self->nowned + 1, &send, self->np - self->nowned + 1, &dest));
+  for (PetscInt s = self->nowned; s < self->np; s++) {
+    if (!touched[s]) continue;
+    send[n].gid = self->p[s].gid;
+    PetscCall(PetscArraycpy(send[n].f, &f[3 * s], 3));
+    PetscCall(PetscArraycpy(send[n].J, &J[9 * s], 9));
+    dest[n++] = (PetscMPIInt)self->owner_of[s];
+  }
+  PetscCall(ClothExchange(comm, n, dest, sizeof(ForceItem), send, &ngot, &got));
+  PetscCall(PetscFree2(send, dest));
+  for (PetscInt s = 0; s < nl; s++) {
+    self->near[s] = touched[s];
+    PetscCall(PetscArraycpy(&self->force[3 * s], &f[3 * s], 3));
+    PetscCall(PetscArraycpy(&self->jacobian[9 * s], &J[9 * s], 9));
+  }
+  for (PetscInt k = 0; k < ngot; k++) {
+    const PetscInt s = got[k].gid - cloth->layout.rstart;
+
+    self->near[s] = PETSC_TRUE;
+    for (PetscInt i = 0; i < 3; i++) self->force[3 * s + i] += got[k].f[i];
+    for (PetscInt i = 0; i < 9; i++) self->jacobian[9 * s + i] += got[k].J[i];
+  }
+  PetscCall(PetscFree(got));
+  PetscCall(PetscFree3(f, J, touched));
+  PetscCallMPI(MPIU_Allreduce(&pairs, &self->force_pairs, 1, MPIU_INT, MPI_SUM, comm));
+  PetscCall(PetscLogEventEnd(self->event_response, cloth, 0, 0, 0));
+  PetscFunctionReturn(0);
+}

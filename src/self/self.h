@@ -1,4 +1,6 @@
-/* Self-collision (-hc_effects ...,self; effects/self.c names the effect): after every step,
+/* Self-collision (-hc_effects ...,self; effects/self.c names the effect): inside the step, the
+   pairs closer than the thickness at its start repel with their Jacobian in the implicit rows
+   (-hc_self_implicit, ClothSelfRepulsionForce); after every step,
    the step's motion from its start x0 to its end x1 is corrected so that no two faces of the
    cloth that share no corner pass through each other (Bridson, Fedkiw and Anderson 2002):
    repulsion with friction between pairs closer than the thickness, then continuous collision
@@ -64,6 +66,14 @@ typedef struct {
   PetscInt      ncandidate[2], ncandidates[2]; /* their counts, and the arrays' capacities */
   PetscBool     current;                       /* the world and the hashes are of the current end positions */
 
+  /* -hc_self_implicit: the repulsion as a force in the step, from its start (response.c) */
+  PetscBool  implicit;         /* -hc_self_implicit */
+  PetscBool  force_valid;      /* for the step being taken */
+  PetscReal *force, *jacobian; /* per owned particle: 3 and 9 values */
+  PetscBool *near;             /* per owned particle: in a pair */
+  PetscInt   nforce;           /* the owned particles they are sized for */
+  PetscInt   force_pairs;      /* the pairs, all ranks */
+
   /* this step's counts (all ranks) */
   PetscInt contacts, impacts, frozen_particles, impact_rounds;
 
@@ -77,5 +87,6 @@ PETSC_INTERN PetscBool      ClothSelfOwnsEdge(const ClothSelf *, PetscInt);
 
 /* response.c */
 PETSC_INTERN PetscErrorCode ClothSelfRespond(Cloth, ClothSelf *);
+PETSC_INTERN PetscErrorCode ClothSelfRepulsionForce(Cloth, ClothSelf *);
 
 #endif

@@ -355,6 +355,7 @@ PetscErrorCode ClothSelfWorldDestroy(ClothSelf *self)
   PetscCall(PetscFree(self->local_edges));
   PetscCall(PetscFree(self->ranges));
   PetscCall(PetscFree(self->x0));
+  PetscCall(PetscFree3(self->force, self->jacobian, self->near));
   if (self->halo) PetscCall(PetscHMapIDestroy(&self->halo));
   PetscCall(PetscFree(self->candidates[0]));
   PetscCall(PetscFree(self->candidates[1]));
