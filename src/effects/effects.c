@@ -248,8 +248,12 @@ PetscErrorCode ClothEffectsConstrain(Cloth cloth, const ClothContactKind *held)
 PetscErrorCode ClothEffectsStepBegin(Cloth cloth)
 {
   PetscFunctionBegin;
-  for (ClothEffect e = cloth->effects; e; e = e->next)
-    if (e->stepbegin) PetscCall(e->stepbegin(e, cloth));
+  for (ClothEffect e = cloth->effects; e; e = e->next) {
+    if (!e->stepbegin) continue;
+    PetscCall(PetscLogEventBegin(e->event, cloth, 0, 0, 0));
+    PetscCall(e->stepbegin(e, cloth));
+    PetscCall(PetscLogEventEnd(e->event, cloth, 0, 0, 0));
+  }
   PetscFunctionReturn(0);
 }
 
