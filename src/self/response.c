@@ -3,8 +3,9 @@
 
    1. Repulsion (Bridson et al. 2002, section 7.2): a pair closer than the thickness at the step's
       start loses its approach along the normal (an inelastic impulse), then a spring of
-      -hc_self_stiffness pushes it apart, by no more than a tenth of its gap per step; Coulomb
-      friction takes off tangential motion in proportion (-hc_self_friction).
+      -hc_self_stiffness pushes it apart, by no more than a tenth of its overlap (thickness minus
+      distance) per step; Coulomb friction takes off tangential motion in proportion
+      (-hc_self_friction). Repeated at the corrected end, -hc_self_repulsion_passes times at most.
    2. Impacts: the continuous check (ccd.c) of each pair's straight motion from x0 to x1; a pair
       that comes within eta gets the impulse that stops its approach, leaving it 2 eta apart
       along the contact's normal. Up to -hc_self_rounds rounds.
@@ -17,7 +18,10 @@
    Each correction is a change of a particle's end position dx, with v changed by dx / h, split
    over the pair by the particles' inverse masses (pins take none). A particle's corrections from
    several pairs are averaged (a Jacobi iteration): the result does not depend on the order of
-   the pairs, nor, beyond round-off, on the partition. */
+   the pairs, nor, beyond round-off, on the partition.
+
+   Before the step, ClothSelfRepulsionForce (at the end of this file) gives the same pairs' spring
+   as a force with its Jacobian for the implicit rows (-hc_self_implicit). */
 #include "self.h"
 #include "parallel/parallel.h"
 
