@@ -175,15 +175,14 @@ typedef enum {
 
 /* What one step did: the integrator's step fills it, ClothStep writes it into the run's stats */
 typedef struct {
-  PetscInt  implicit_particles, subregions, largest_subregion, crossing_subregions, subregions_rank_min, subregions_rank_max;
-  PetscInt  ksp_iterations, newton_iterations, contacts, ksp_fallbacks, solver, stiff_subregions;
-  PetscReal ksp_residual, newton_residual, solver_estimate;
-  PetscInt  substeps, rejected_substeps; /* -hc_adapt_tol: accepted and rejected */
-  PetscInt  integrator_fallbacks;        /* steps the integrator took again by a safer method (bdf2: backward Euler) */
-  PetscInt  self_contacts, self_impacts,
-    self_frozen; /* self-collision (effects/self.c): pairs repelled, pairs the continuous check stopped, particles the fail-safe kept */
-  PetscReal          dt_min, dt_max, error_estimate; /* of the accepted substeps: their sizes, the largest estimated error */
-  PetscReal          energies[2];                    /* kinetic and potential of the end state */
+  PetscInt           implicit_particles, subregions, largest_subregion, crossing_subregions, subregions_rank_min, subregions_rank_max;
+  PetscInt           ksp_iterations, newton_iterations, contacts, ksp_fallbacks, solver, stiff_subregions;
+  PetscReal          ksp_residual, newton_residual, solver_estimate;
+  PetscInt           substeps, rejected_substeps;              /* -hc_adapt_tol: accepted and rejected */
+  PetscInt           integrator_fallbacks;                     /* steps the integrator took again by a safer method (bdf2: backward Euler) */
+  PetscInt           self_contacts, self_impacts, self_frozen; /* self-collision: pairs repelled, stopped, particles the fail-safe kept */
+  PetscReal          dt_min, dt_max, error_estimate;           /* of the accepted substeps: their sizes, the largest estimated error */
+  PetscReal          energies[2];                              /* kinetic and potential of the end state */
   KSPConvergedReason ksp_reason;
 } ClothStepReport;
 

@@ -40,10 +40,10 @@ struct _ClothEffect {
      the start state, stepend corrects the end state after the update and the colliders'
      projection, and says what it did in the report (NULL: neither) */
   PetscErrorCode (*stepbegin)(ClothEffect, Cloth);
+  PetscErrorCode (*stepend)(ClothEffect, Cloth, ClothStepReport *);
   /* marks the owned particles whose rows the effect's Jacobian needs this step: the split makes
      them implicit whatever the criterion says (NULL: none) */
   PetscErrorCode (*implicit)(ClothEffect, Cloth, PetscBool *);
-  PetscErrorCode (*stepend)(ClothEffect, Cloth, ClothStepReport *);
   PetscErrorCode (*destroy)(ClothEffect); /* NULL: ctx is freed */
   ClothEffect next;
 };

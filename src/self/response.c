@@ -95,7 +95,7 @@ static PetscBool Pair(ClothSelf *self, Stage stage, PetscReal h, const PetscInt 
     return PETSC_TRUE;
   } else {
     ClothSelfContact contact;
-    PetscReal        r1 = 0, r0 = 0, gap;
+    PetscReal        r1 = 0;
     PetscBool        hit;
 
     hit = vertex_face ? ClothSelfVertexFaceCCD(x0, x1, self->eta, &contact) : ClothSelfEdgeEdgeCCD(x0, x1, self->eta, &contact);
@@ -120,17 +120,32 @@ static PetscBool Pair(ClothSelf *self, Stage stage, PetscReal h, const PetscInt 
     }
     for (PetscInt k = 0; k < 4; k++) {
       S += contact.w[k] * contact.w[k] * self->p[s[k]].invmass;
-      for (PetscInt c = 0; c < 3; c++) {
-        r0 += contact.n[c] * contact.w[k] * x0[k][c];
-        r1 += contact.n[c] * contact.w[k] * x1[k][c];
-      }
+      for (PetscInt c = 0; c < 3; c++) r1 += contact.n[c] * contact.w[k] * x1[k][c];
     }
     if (S == 0) return PETSC_TRUE;
-    /* end the step apart along n by the start's gap, or 2 eta if that is less */
-    gap = 2 * self->eta;
-    for (PetscInt c = 0; c < 3; c++) dr[c] = PetscMax(0, gap - r1) * contact.n[c];
+    /* end the step 2 eta apart along n */
+    for (PetscInt c = 0; c < 3; c++) dr[c] = PetscMax(0, 2 * self->eta - r1) * contact.n[c];
     Correct(self, s, contact.w, S, dr);
     return PETSC_TRUE;
+  }
+}
+
+/* The four slots of candidate c of a kind: vertex, then the triangle's corners (kind 0); the lower
+   edge's ends, then the other's (kind 1) */
+static inline void PairSlots(const ClothSelf *self, PetscInt kind, const PetscInt c[2], PetscInt s[4])
+{
+  const PetscInt *b = kind ? &self->edge[2 * c[1]] : &self->tri[3 * c[1]];
+
+  if (kind) {
+    s[0] = self->edge[2 * c[0]];
+    s[1] = self->edge[2 * c[0] + 1];
+    s[2] = b[0];
+    s[3] = b[1];
+  } else {
+    s[0] = c[0];
+    s[1] = b[0];
+    s[2] = b[1];
+    s[3] = b[2];
   }
 }
 
@@ -219,19 +234,16 @@ static PetscErrorCode BuildCandidates(Cloth cloth, ClothSelf *self)
       }
       for (PetscInt k = 0; k < m; k++) {
         const PetscInt *b = kind ? &self->edge[2 * items[k]] : &self->tri[3 * items[k]];
+        PetscInt        s[4];
         PetscBool       shared;
 
         if (kind) shared = (PetscBool)(items[k] <= a || ends[0] == b[0] || ends[0] == b[1] || ends[1] == b[0] || ends[1] == b[1]);
         else shared = (PetscBool)(a == b[0] || a == b[1] || a == b[2]);
         if (shared) continue;
-        {
-          const PetscInt s[4] = {kind ? ends[0] : a, kind ? ends[1] : b[0], kind ? b[0] : b[1], kind ? b[1] : b[2]};
-
-          if (!Relevant(self, s, (PetscBool)!kind)) continue;
-        }
         self->candidates[kind][2 * n[kind]]     = a;
         self->candidates[kind][2 * n[kind] + 1] = items[k];
-        n[kind]++;
+        PairSlots(self, kind, &self->candidates[kind][2 * n[kind]], s);
+        if (Relevant(self, s, (PetscBool)!kind)) n[kind]++;
       }
     }
   }
@@ -252,18 +264,13 @@ static PetscErrorCode Detect(Cloth cloth, ClothSelf *self, Stage stage, PetscInt
   PetscCall(PetscArrayzero(self->dx, 3 * self->np));
   PetscCall(PetscArrayzero(self->hits, self->np));
   PetscCall(PetscArrayzero(self->frozen, self->np));
-  for (PetscInt k = 0; k < self->ncandidate[0]; k++) {
-    const PetscInt *vt = &self->candidates[0][2 * k], *t = &self->tri[3 * vt[1]];
-    const PetscInt  s[4] = {vt[0], t[0], t[1], t[2]};
+  for (PetscInt kind = 0; kind < 2; kind++)
+    for (PetscInt k = 0; k < self->ncandidate[kind]; k++) {
+      PetscInt s[4];
 
-    if (Pair(self, stage, h, s, PETSC_TRUE)) (*found)++;
-  }
-  for (PetscInt k = 0; k < self->ncandidate[1]; k++) {
-    const PetscInt *ef = &self->candidates[1][2 * k], *a = &self->edge[2 * ef[0]], *b = &self->edge[2 * ef[1]];
-    const PetscInt  s[4] = {a[0], a[1], b[0], b[1]};
-
-    if (Pair(self, stage, h, s, PETSC_FALSE)) (*found)++;
-  }
+      PairSlots(self, kind, &self->candidates[kind][2 * k], s);
+      if (Pair(self, stage, h, s, (PetscBool)!kind)) (*found)++;
+    }
   PetscCall(PetscLogEventEnd(self->event_narrow, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -426,19 +433,14 @@ PetscErrorCode ClothSelfRepulsionForce(Cloth cloth, ClothSelf *self)
   PetscBool     *touched;
   ForceItem     *send, *got;
   PetscMPIInt   *dest;
-  PetscInt       n = 0, ngot, pairs = 0;
+  PetscInt       n = 0, ngot;
 
   PetscFunctionBegin;
-  PetscCall(PetscLogEventBegin(self->event_response, cloth, 0, 0, 0));
   if (nl > self->nforce) {
     PetscCall(PetscFree3(self->force, self->jacobian, self->near));
     PetscCall(PetscMalloc3(3 * nl, &self->force, 9 * nl, &self->jacobian, nl, &self->near));
     self->nforce = nl;
   }
-  PetscCall(PetscArrayzero(self->force, 3 * nl));
-  PetscCall(PetscArrayzero(self->jacobian, 9 * nl));
-  PetscCall(PetscArrayzero(self->near, nl));
-  PetscCall(PetscLogEventEnd(self->event_response, cloth, 0, 0, 0));
   PetscCall(ClothSelfWorldBuild(cloth, self, self->x0, self->x0)); /* no motion: the start's pairs */
   PetscCall(BuildCandidates(cloth, self));
   self->current = PETSC_FALSE; /* the stages after the step see other end positions */
@@ -446,15 +448,13 @@ PetscErrorCode ClothSelfRepulsionForce(Cloth cloth, ClothSelf *self)
   PetscCall(PetscCalloc3(3 * self->np, &f, 9 * self->np, &J, self->np, &touched));
   for (PetscInt kind = 0; kind < 2; kind++)
     for (PetscInt k = 0; k < self->ncandidate[kind]; k++) {
-      const PetscInt *c = &self->candidates[kind][2 * k];
-      const PetscInt *a = kind ? &self->edge[2 * c[0]] : NULL, *b = kind ? &self->edge[2 * c[1]] : &self->tri[3 * c[1]];
-      const PetscInt  s[4] = {kind ? a[0] : c[0], kind ? a[1] : b[0], kind ? b[0] : b[1], kind ? b[1] : b[2]};
+      PetscInt  s[4];
       PetscReal x0[4][3], x1[4][3], w[4], nrm[3], d, force;
 
+      PairSlots(self, kind, &self->candidates[kind][2 * k], s);
       Points(self, s, x0, x1);
       d = kind ? ClothSelfEdgeEdgeDistance(x0, w, nrm) : ClothSelfVertexFaceDistance(x0, w, nrm);
       if (d >= self->thickness) continue;
-      pairs++;
       force = self->stiffness * (self->thickness - d);
       for (PetscInt m = 0; m < 4; m++) {
         if (self->p[s[m]].invmass == 0) continue;
@@ -476,11 +476,9 @@ PetscErrorCode ClothSelfRepulsionForce(Cloth cloth, ClothSelf *self)
   }
   PetscCall(ClothExchange(comm, n, dest, sizeof(ForceItem), send, &ngot, &got));
   PetscCall(PetscFree2(send, dest));
-  for (PetscInt s = 0; s < nl; s++) {
-    self->near[s] = touched[s];
-    PetscCall(PetscArraycpy(&self->force[3 * s], &f[3 * s], 3));
-    PetscCall(PetscArraycpy(&self->jacobian[9 * s], &J[9 * s], 9));
-  }
+  PetscCall(PetscArraycpy(self->near, touched, nl)); /* the owned slots come first */
+  PetscCall(PetscArraycpy(self->force, f, 3 * nl));
+  PetscCall(PetscArraycpy(self->jacobian, J, 9 * nl));
   for (PetscInt k = 0; k < ngot; k++) {
     const PetscInt s = got[k].gid - cloth->layout.rstart;
 
@@ -490,7 +488,6 @@ PetscErrorCode ClothSelfRepulsionForce(Cloth cloth, ClothSelf *self)
   }
   PetscCall(PetscFree(got));
   PetscCall(PetscFree3(f, J, touched));
-  PetscCallMPI(MPIU_Allreduce(&pairs, &self->force_pairs, 1, MPIU_INT, MPI_SUM, comm));
   PetscCall(PetscLogEventEnd(self->event_response, cloth, 0, 0, 0));
   PetscFunctionReturn(0);
 }

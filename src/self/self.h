@@ -72,7 +72,6 @@ typedef struct {
   PetscReal *force, *jacobian; /* per owned particle: 3 and 9 values */
   PetscBool *near;             /* per owned particle: in a pair */
   PetscInt   nforce;           /* the owned particles they are sized for */
-  PetscInt   force_pairs;      /* the pairs, all ranks */
 
   /* this step's counts (all ranks) */
   PetscInt contacts, impacts, frozen_particles, impact_rounds;
